@@ -334,22 +334,59 @@ __kernel void ssao_fit_rigid_solve(__global const float* restrict part, __global
     cam[21] = n >= 4.0f ? cam[21] : 0.0f;
 }
 
+// Depth levels (McGuire, Mara, Luebke, "Scalable Ambient Obscurance", HPG 2012): the
+// samples of a pixel with a large screen radius read a decimated copy of the depth, so
+// its gathers stay in cache (1920x1080, radius ~200 px: ssao_main about 2x faster).
+// Level L (one buffer; offsets and sizes in `lvl`) holds full-res pixel (2^L x, 2^L y)
+// at (x, y). A pixel whose outermost sample offset r is at least 2^(MIP_Q + L) pixels
+// reads level L for all its samples: each snaps to the nearest point of the 2^L grid,
+// at most r / 2^(MIP_Q + 1) away (1/64 of the outermost offset, 1/16 of the innermost
+// with MIP_Q = 5), and its position is rebuilt at that pixel's exact coordinates, so it
+// is still a true surface point. Under 2^(MIP_Q + 1) pixels every sample reads level 0,
+// the article's nearest pixel. Unlike SAO the levels are decimated, not filtered: a
+// gather never sees a depth that is not in the image. One level per pixel, not per
+// radius: four isomorphic level computations get packed by the SLP pass, which keeps
+// PoCL's work-item loop scalar.
+#ifndef MIP_Q
+#define MIP_Q 5
+#endif
+// floor(log2 r) - MIP_Q from the float's exponent (r >= 0, finite), clamped to [0, nlev]
+// (a sum of threshold compares is packed into a vector reduction: scalar again)
+S_INLINE int mip_level(float r, int nlev) {
+    int e = ((as_int(r) >> 23) & 0xFF) - 127 - MIP_Q;
+    return e < 0 ? 0 : (e > nlev ? nlev : e);
+}
+// The level record: buffer offset, width, height, grid step and its inverse, picked by
+// selects among values loaded once (a per-lane index into the table is a gather, and an
+// == chain becomes a switch: either keeps the loop scalar).
+#define LV_PICK(L, a) ((L) >= 6 ? a##6 : (L) >= 5 ? a##5 : (L) >= 4 ? a##4 : (L) >= 3 ? a##3 \
+                       : (L) >= 2 ? a##2 : (L) >= 1 ? a##1 : a##0)
+#define LV_LOAD(k) int lvo##k = lvl[k], lvw##k = lvl[8 + k], lvh##k = lvl[16 + k]; \
+                   float lvs##k = (float)(1 << k);
+#define LEVEL_VARS(r)                                                                     \
+    int L = mip_level((r) * rmax, nlev);                                                  \
+    int lo = LV_PICK(L, lvo), lw = LV_PICK(L, lvw), lh = LV_PICK(L, lvh);                 \
+    float ls = LV_PICK(L, lvs), li = 1.0f / ls;
+
 // One sample: the article's doAmbientOcclusion without intensity (applied once at the
 // end), with max(0, dot(n, v) - bias) / (1 + d) folded into one division. Occluders
 // beyond sqrt(range2) are ignored (an addition to the article: the ray-traced AO it is
 // calibrated to caps rays at the radius; range2 = 3e38 turns it off). Off-screen and
 // background samples hold no occluder and add nothing, so borders and sky never darken
-// a pixel. cam = (1/fx, 1/fy, cx, cy).
+// a pixel. cam = (1/fx, 1/fy, cx, cy); (off, lw, lh, ls, li): the depth level read.
 S_INLINE float ao_term(__global const float* restrict zb, int px, int py, float ox, float oy,
                        int w, int h, float ifx, float ify, float cx, float cy,
                        float p0, float p1, float p2, float n0, float n1, float n2,
-                       float bias, float scale, float range2, float fa, float fb) {
-    // nearest pixel, kept in float (exact for any image size) to spare int<->float
-    // conversions; the int copy only indexes
-    float fqx = S_FLOOR((float)px + ox + 0.5f), fqy = S_FLOOR((float)py + oy + 0.5f);
-    int qx = (int)fqx, qy = (int)fqy;
-    int inside = qx >= 0 && qx < w && qy >= 0 && qy < h;
-    float qz = zb[S_CLAMPI(qy, 0, h - 1) * w + S_CLAMPI(qx, 0, w - 1)];
+                       float bias, float scale, float range2, float fa, float fb,
+                       int off, int lw, int lh, float ls, float li) {
+    // nearest point of the level's grid, kept in float (exact for any image size) to
+    // spare int<->float conversions; the int copy only indexes (level 0: ls = li = 1,
+    // the nearest pixel)
+    float gx = S_FLOOR(((float)px + ox) * li + 0.5f), gy = S_FLOOR(((float)py + oy) * li + 0.5f);
+    int qx = (int)gx, qy = (int)gy;
+    int inside = qx >= 0 && qx < lw && qy >= 0 && qy < lh;
+    float qz = zb[off + S_CLAMPI(qy, 0, lh - 1) * lw + S_CLAMPI(qx, 0, lw - 1)];
+    float fqx = gx * ls, fqy = gy * ls;
     // q - p with q = qz (uq, vq, 1), p = z (up, vp, 1), as (qz - z) uq + z (uq - up): the
     // difference of two far, nearly equal positions loses every digit otherwise
     float dz = qz - p2;
@@ -366,6 +403,14 @@ S_INLINE float ao_term(__global const float* restrict zb, int px, int py, float 
     float win = S_FMIN(S_FMAX(fa - l2 * fb, 0.0f), 1.0f);
     float t = num * win / (len + l2 * scale);
     return (inside && qz > 0.0f && num > 0.0f && l2 < range2) ? t : 0.0f;
+}
+
+// Level j of the chain from level j - 1 (decimation: every second pixel of every second
+// row); the chain lives in one buffer, level 0 written by ssao_prep.
+__kernel void ssao_mip(__global float* zb, int src_off, int src_w, int dst_off, int dst_w, int dst_h) {
+    int x = get_global_id(0), y = get_global_id(1);
+    if (x >= dst_w || y >= dst_h) return;
+    zb[dst_off + y * dst_w + x] = zb[src_off + 2 * y * src_w + 2 * x];
 }
 
 // ITER (iterations = samples / 4, 1..8) and BACK (back-face buffer) are build options:
@@ -387,7 +432,8 @@ S_INLINE float ao_term(__global const float* restrict zb, int px, int py, float 
 #endif
 
 #define TERM(buf, ux, uy, k) ao_term(buf, x, y, (ux) * (k), (uy) * (k), w, h, ifx, ify, cx, cy, \
-                                      p0, p1, p2, n0, n1, n2, bias, sc, range2, fa, fb)
+                                         p0, p1, p2, n0, n1, n2, bias, sc, range2, fa, fb,    \
+                                         lo, lw, lh, ls, li)
 #define ITERATION(j)                                                                      \
     if (ITER > (j) && (!LODK || it > (j))) {                                              \
         float bx = dirs[2 * (j)], by = dirs[2 * (j) + 1];                                 \
@@ -419,7 +465,8 @@ __kernel void ssao_main(__global const float* restrict zb, __global const float*
                         float intensity, float scale, float bias, float range2,
                         float rc, float rs, float fa, float fb,
                         float contrast,
-                        float far_lod, __global float* restrict out) {
+                        float far_lod, __constant int* lvl, int nlev,
+                        __global float* restrict out) {
     int x = get_global_id(0), y = get_global_id(1);
     if (x >= w || y >= h) return;
     int i = y * w + x;
@@ -471,15 +518,21 @@ __kernel void ssao_main(__global const float* restrict zb, __global const float*
     float m10 = rady * (t1y - t1z * pv), m11 = rady * (t2y - t2z * pv);
 #define MAPX(ux, uy) (m00 * (ux) + m01 * (uy))
 #define MAPY(ux, uy) (m10 * (ux) + m11 * (uy))
+    float rmax = S_FMAX(S_FABS(m00) + S_FABS(m01), S_FABS(m10) + S_FABS(m11));
 #else
+    float rmax = S_FMAX(radx, rady);
 #define MAPX(ux, uy) (radx * (ux))
 #define MAPY(ux, uy) (rady * (uy))
 #endif
     float sc = scale / radius;
     // the pattern's radii (fractions of the radius) after the directions in dirs: the
     // article's 0.25 0.5 0.75 1 (back faces 0.375 .. 1.125), or those to a power
+    // the pattern's radii (fractions of the radius) after the directions in dirs: the
+    // article's 0.25 0.5 0.75 1 (back faces 0.375 .. 1.125), or those to a power
     float rk0 = dirs[2 * ITER], rk1 = dirs[2 * ITER + 1], rk2 = dirs[2 * ITER + 2], rk3 = dirs[2 * ITER + 3];
     float rb0 = dirs[2 * ITER + 4], rb1 = dirs[2 * ITER + 5], rb2 = dirs[2 * ITER + 6], rb3 = dirs[2 * ITER + 7];
+    LV_LOAD(0) LV_LOAD(1) LV_LOAD(2) LV_LOAD(3) LV_LOAD(4) LV_LOAD(5) LV_LOAD(6)
+    LEVEL_VARS(BACK ? rb3 : rk3)  // the outermost offset picks the level
     int it = ITER;
 #if LODK
     // the article's lerp(6, 2, z / far) around 4 iterations, scaled to ITER_BASE

@@ -151,6 +151,44 @@ def test_odd_size_half_res_matches_reference():
         assert np.abs(got - ref.ssao(sc.position, sc.normal, **rk)).max() < 1e-5
 
 
+def test_depth_levels_layout():
+    lv = fx.depth_levels(101, 77, 300.0)  # offsets of 300 px: levels 1..3 (64, 128, 256)
+    assert [(w, h) for _, w, h in lv] == [(101, 77), (51, 39), (26, 20), (13, 10)]
+    assert [o for o, _, _ in lv] == [0, 101 * 77, 101 * 77 + 51 * 39, 101 * 77 + 51 * 39 + 26 * 20]
+    assert fx.depth_levels(101, 77, 63.9) == [(0, 101, 77)]  # under 2^(MIP_Q+1): full res only
+
+
+@pytest.mark.parametrize("kw", [dict(), dict(back=True), dict(half_res=True), dict(samples=8, lod=True)])
+def test_depth_levels_match_reference(kw):
+    # a screen radius of ~100-300 px reads levels 1-3; the reference gathers them with its
+    # own array code. Float contraction (fma) in the kernel can move a sample that sits
+    # within an ulp of a grid cell's edge to the next cell, which changes that pixel by one
+    # sample's term: all but a few pixels in 10^4 agree to float precision.
+    sc = g.box(320, 240)
+    kw = dict(kw)
+    if kw.pop("back", False):
+        kw["back_position"] = sc.back_position
+    kw["max_radius_px"] = 320  # (half_res: 160 px on the half-size level)
+    got = fx.ssao(sc.position, sc.normal, radius=3.0, **kw)
+    want = ref.ssao(sc.position, sc.normal, radius=3.0, **kw)
+    off = np.abs(got - want) > 1e-5
+    assert off.mean() < 2e-4 and np.abs(got - want).max() < 0.1
+    flat = fx.ssao(sc.position, sc.normal, radius=3.0, mips=False, **kw)
+    assert np.abs(flat - got).max() > 0.01  # the levels are read (not the full-res path)
+
+
+def test_depth_levels_keep_accuracy():
+    # the snap to a level's grid changes which pixels are sampled, not how well SSAO
+    # matches ray-traced AO (box scene, radius ~150-300 px on screen)
+    sc = g.box(320, 240)
+    truth = g.trace_ao(sc, 3.0, spp=64, seed=2)
+    m = sc.valid
+    a = fx.ssao(sc.position, sc.normal, radius=3.0)
+    b = fx.ssao(sc.position, sc.normal, radius=3.0, mips=False)
+    assert abs(rmse(a, truth, m) - rmse(b, truth, m)) < 0.003
+    assert abs(correlation(a, truth, m) - correlation(b, truth, m)) < 0.005
+
+
 def test_world_space_equals_view_space(scenes):
     sc = scenes["box"]
     Rm, _ = g.Camera((2.5, 2.0, -5.0), (0.0, 0.5, 0.0)).world_to_view()

@@ -33,6 +33,7 @@ def _settings(quick: bool) -> list[tuple[str, dict]]:
     s = [(f"{n} samples", dict(samples=n)) for n in ((4, 8, 16, 32) if quick else (4, 8, 12, 16, 24, 32))]
     s += [("16 + back faces", dict(samples=16, back=True)),
           ("16 + blur 2", dict(samples=16, blur=2)),
+          ("16, full-res depth only", dict(samples=16, mips=False)),
           ("16 + LOD", dict(samples=16, lod=True)),
           ("16 half-res", dict(samples=16, half_res=True)),
           ("32 half-res + blur 2", dict(samples=32, half_res=True, blur=2))]
@@ -100,16 +101,21 @@ def bench_ssao(ctx: BenchContext) -> list[BenchRecord]:
                             "RMSE vs ray-traced AO", baseline=True, extra=dict(scaled_from=list(cp.shape[:2]))))
     # cost against the screen radius: the article's per-pixel random rotation sends the
     # lanes of one SIMD gather to unrelated cache lines, so time grows with the radius
+    # unless far samples read a decimated depth level (mips)
     f = (h / 2) / np.tan(np.radians(big.fov_y / 2))
     zmed = float(np.median(big.position[..., 2][big.valid]))
-    xs, ys = [], []
-    for r in (0.05, 0.1, 0.25, 0.5, 1.0):
-        ms, _, _ = time_call(lambda: fx.ssao(dpos, dnrm, radius=r), repeat=repeat, device=dev)
-        xs.append(round(r * fx.calibrated(16)["radius_mult"] * f / zmed, 1))
-        ys.append(ms / mp)
+    radii = (0.05, 0.1, 0.25, 0.5, 1.0)
+    xs = [round(r * fx.calibrated(16)["radius_mult"] * f / zmed, 1) for r in radii]
+    series = {}
+    for label, mips in (("depth levels (default)", True), ("full-res depth only", False)):
+        ys = []
+        for r in radii:
+            ms, _, _ = time_call(lambda: fx.ssao(dpos, dnrm, radius=r, mips=mips), repeat=repeat, device=dev)
+            ys.append(ms / mp)
+        series[f"{w}x{h}, {label}"] = (xs, ys)
     ctx.failures.append(FailureSeries("ssao", "device time vs screen radius (16 samples)",
                                       "screen radius at the median depth (px)", "ms per megapixel",
-                                      {f"{w}x{h}": (xs, ys)}, log_x=True))
+                                      series, log_x=True))
     base16 = next(r for r in rows if r.setting == "16 samples")
     for r in rows:
         if r.device_ms is not None:

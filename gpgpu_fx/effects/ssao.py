@@ -346,31 +346,74 @@ def camera_from_record(rec: np.ndarray, level: int = 0) -> Camera:
 
 @dataclass
 class _Prepared:
-    """Depth buffers of one resolution level (0 = background): the pixels' own and the
-    back faces'."""
+    """Depth of one resolution level (0 = background), the pixels' own and the back
+    faces', each as a chain of decimated levels in one buffer (level 0 first, so the
+    first w x h floats are the full depth), and the chain's table for ssao_main."""
 
     w: int
     h: int
     z: DeviceImage
     back: DeviceImage | None
+    levels: list[tuple[int, int, int]]  # (offset, width, height) per level
+
+    @property
+    def nlev(self) -> int:
+        return len(self.levels) - 1
+
+
+MIP_Q = 5        # depth level L serves sample offsets of 2^(MIP_Q + L) pixels and more
+MAX_LEVELS = 6   # levels past 0 the kernel can pick (ssao.cl LV_PICK)
+
+
+def depth_levels(w: int, h: int, max_offset_px: float) -> list[tuple[int, int, int]]:
+    """(offset, width, height) of the decimated depth levels ssao_main reads for sample
+    offsets up to ``max_offset_px`` pixels: level L (2^L-pixel grid) serves offsets of
+    at least 2^(MIP_Q + L) pixels, so small screen radii read level 0 only."""
+    n = sum(max_offset_px >= 2 ** (MIP_Q + k) for k in range(1, MAX_LEVELS + 1))
+    out, off = [], 0
+    for lv in range(n + 1):
+        lw, lh = -(-w // 2 ** lv), -(-h // 2 ** lv)
+        out.append((off, lw, lh))
+        off += lw * lh
+    return out
+
+
+def mip_reach(max_px: float, radius_power: float, back: bool) -> float:
+    """The largest sample offset (pixels) of a screen radius clamped at ``max_px``: the
+    outermost radius of the pattern (ssao_main picks a pixel's level from it)."""
+    return float(max_px) * float(sample_radii(radius_power)[7 if back else 3])
 
 
 def _prep(dev: Device, pos: DeviceImage, depth: DeviceImage | None, back: DeviceImage | None,
-          step: int, far: float, xf) -> _Prepared:
+          step: int, far: float, xf, max_offset_px: float = 0.0) -> _Prepared:
     sh, sw = pos.height, pos.width
     w, h = -(-sw // step), -(-sh // step)
+    levels = depth_levels(w, h, max_offset_px)
+    total = levels[-1][0] + levels[-1][1] * levels[-1][2]
     k = dev.kernel("ssao.cl", "ssao_prep")
+    km = dev.kernel("ssao.cl", "ssao_mip")
 
     def one(src: DeviceImage, dep: DeviceImage | None, label: str) -> DeviceImage:
-        z = DeviceImage.empty((h, w), np.float32, dev)
+        z = DeviceImage.empty((1, total), np.float32, dev)
         dev.launch(k, (w, h), LOCAL, src.buffer, (dep or src).buffer, np.int32(dep is not None),
                    np.int32(src.channels), np.int32(sw), np.int32(sh), np.int32(w), np.int32(h),
                    np.int32(step), np.float32(far), xf, z.buffer, label=label)
+        for (so, sw_, _), (do, dw, dh) in zip(levels, levels[1:]):
+            dev.launch(km, (dw, dh), LOCAL, z.buffer, np.int32(so), np.int32(sw_), np.int32(do),
+                       np.int32(dw), np.int32(dh), label=label)
         return z
 
     # the back faces have no depth channel: their own transformed z
     return _Prepared(w, h, one(pos, depth, "ssao_prep"),
-                     one(back, None, "ssao_prep_back") if back is not None else None)
+                     one(back, None, "ssao_prep_back") if back is not None else None, levels)
+
+
+def _levels_buffer(dev: Device, levels: list[tuple[int, int, int]]):
+    """ssao_main's level table: offsets, widths, heights, 8 int32 each."""
+    t = np.zeros((3, 8), np.int32)
+    for lv, row in enumerate(levels):
+        t[:, lv] = row
+    return _table(dev, ("levels", *levels), lambda: t.reshape(1, -1), np.int32)
 
 
 def _check_float(img: DeviceImage, name: str, min_ch: int) -> None:
@@ -432,6 +475,7 @@ def ssao(
     pattern: Literal["screen", "tangent"] | None = None,
     contrast: float | None = None,
     radius_power: float | None = None,
+    mips: bool = True,
     device: Device | None = None,
 ):
     """Ambient occlusion of a G-buffer, the article's SSAO.
@@ -517,6 +561,14 @@ def ssao(
     radius_power
         The pattern's radii (0.25, 0.5, 0.75, 1 of the radius; back faces 0.375 ..
         1.125) raised to this power; 1 = the article's. None: calibrated.
+    mips
+        Samples at least 32 pixels from the pixel read a decimated depth level (a 2^L
+        grid for offsets of 2^(4+L) pixels and more: Scalable Ambient Obscurance's depth
+        levels, decimated rather than filtered), snapped to the nearest grid pixel, at
+        most 1/32 of their offset; this keeps the gathers of a large screen radius in
+        cache (1920x1080, radius ~230 px: see the benchmark). False: every sample reads
+        the nearest full-resolution pixel, the article exactly. Screen radii under 32
+        pixels are unaffected either way.
     device
         Device for numpy input.
 
@@ -579,9 +631,10 @@ def ssao(
     xf = cam_img.buffer
 
     step = 2 if half_res else 1
-    full = _prep(dev, pos, dimg, bimg, 1, far_bg, xf)
-    lvl = _prep(dev, pos, dimg, bimg, 2, far_bg, xf) if half_res else full
     max_px = (max(h, w) / 4 if max_radius_px is None else float(max_radius_px)) / step
+    reach = mip_reach(max_px, rpow, bimg is not None) if mips else 0.0
+    full = _prep(dev, pos, dimg, bimg, 1, far_bg, xf, 0.0 if half_res else reach)
+    lvl = _prep(dev, pos, dimg, bimg, 2, far_bg, xf, reach) if half_res else full
     rnd = _random_buffer(dev, seed)
     iters = _iterations(samples // 4, lod)
     dirs = _dirs_buffer(dev, iters, rpow)
@@ -599,7 +652,8 @@ def ssao(
                np.float32(scale), np.float32(bias), np.float32(range2),
                np.float32(math.cos(turn)), np.float32(math.sin(turn)), np.float32(fa), np.float32(fb),
                np.float32(contrast),
-               np.float32(far_bg if lod and far is not None else -1.0), ao.buffer,
+               np.float32(far_bg if lod and far is not None else -1.0),
+               _levels_buffer(dev, lvl.levels), np.int32(lvl.nlev), ao.buffer,
                label="ssao_main")
     inv_sz = np.float32(1.0 / DEPTH_SIGMA)
     if half_res:
@@ -690,7 +744,7 @@ def _main_options(iterations: int, back: bool, lod: bool, tangent: bool = False)
     """Build options of ssao_main: the sample loop is unrolled at build time (see the
     kernel); LOD builds up to 1.5x the iterations and skips per pixel; TANGENT the
     tangent-plane pattern."""
-    tail = f" -DBACK={int(back)}" + (" -DTANGENT=1" if tangent else "")
+    tail = f" -DBACK={int(back)} -DMIP_Q={MIP_Q}" + (" -DTANGENT=1" if tangent else "")
     if lod:
         top = _iterations(iterations, True)
         return f"-DITER={top} -DITER_BASE={iterations} -DLODK=1" + tail
@@ -700,14 +754,14 @@ def _main_options(iterations: int, back: bool, lod: bool, tangent: bool = False)
 _TABLES: dict[tuple, DeviceImage] = {}
 
 
-def _table(dev: Device, key: tuple, make):
-    """A constant table (``make()``, float32) on ``dev``, uploaded once per key."""
+def _table(dev: Device, key: tuple, make, dtype=np.float32):
+    """A constant table (``make()`` as ``dtype``) on ``dev``, uploaded once per key."""
     key = (id(dev), *key)
     img = _TABLES.get(key)
     if img is None:
         if len(_TABLES) > 64:
             _TABLES.clear()
-        img = _TABLES[key] = DeviceImage.from_numpy(np.ascontiguousarray(make(), np.float32), dev,
+        img = _TABLES[key] = DeviceImage.from_numpy(np.ascontiguousarray(make(), dtype), dev,
                                                     zero_copy=False)
     return img.buffer
 

@@ -54,9 +54,10 @@ def occlusion(z, n, back_z, cam: Camera, radius: float, samples: int, intensity:
               scale: float, bias: float, seed: int, max_px: float, lod: bool = False,
               far: float = 1.0, range2: float = 3e38, own_ok=None,
               window: tuple[float, float] = (1.0, 0.0), tangent: bool = False,
-              contrast: float = 0.0, radius_power: float = 1.0) -> np.ndarray:
+              contrast: float = 0.0, radius_power: float = 1.0, mips: bool = True) -> np.ndarray:
     """The article's occlusion term summed over its sample pattern (see ssao.cl);
-    ``own_ok``: pixels with a usable normal (others get 0 but still occlude)."""
+    ``own_ok``: pixels with a usable normal (others get 0 but still occlude); ``mips``:
+    samples read the decimated depth level of the pixel's outermost offset."""
     h, w = z.shape
     ys, xs = np.mgrid[0:h, 0:w]
     iters = samples // 4
@@ -79,11 +80,19 @@ def occlusion(z, n, back_z, cam: Camera, radius: float, samples: int, intensity:
         it = np.clip(((f32(1.5) - tz) * f32(iters)).astype(np.int32), 1, top)
 
     def term(zb, ox, oy):
-        fqx = np.floor(xs.astype(np.float32) + ox + f32(0.5))
-        fqy = np.floor(ys.astype(np.float32) + oy + f32(0.5))
-        qx, qy = fqx.astype(np.int64), fqy.astype(np.int64)
-        inside = (qx >= 0) & (qx < w) & (qy >= 0) & (qy < h)
-        qz = zb[np.clip(qy, 0, h - 1), np.clip(qx, 0, w - 1)]
+        # the level's grid point nearest the sample (level 0: the nearest pixel)
+        gx = np.floor((xs.astype(np.float32) + ox) * li + f32(0.5))
+        gy = np.floor((ys.astype(np.float32) + oy) * li + f32(0.5))
+        qx, qy = gx.astype(np.int64), gy.astype(np.int64)
+        qz = np.zeros((h, w), np.float32)
+        inside = np.zeros((h, w), bool)
+        for lv in range(nlev + 1):
+            zl = zb[::2 ** lv, ::2 ** lv]
+            lh, lw = zl.shape
+            at = lev == lv
+            inside |= at & (qx >= 0) & (qx < lw) & (qy >= 0) & (qy < lh)
+            qz = np.where(at, zl[np.clip(qy, 0, lh - 1), np.clip(qx, 0, lw - 1)], qz)
+        fqx, fqy = gx * ls, gy * ls
         dz = qz - z
         d0 = dz * ((fqx + f32(0.5) - f32(cam.cx)) * ifx) + z * ((fqx - xs.astype(np.float32)) * ifx)
         d1 = dz * ((fqy + f32(0.5) - f32(cam.cy)) * ify) + z * ((fqy - ys.astype(np.float32)) * ify)
@@ -109,6 +118,16 @@ def occlusion(z, n, back_z, cam: Camera, radius: float, samples: int, intensity:
         u, v = p[..., 0] * zinv, p[..., 1] * zinv
         m00, m01 = radx * (t1x - t1z * u), radx * (t2x - t2z * u)
         m10, m11 = rady * (t1y - t1z * v), rady * (t2y - t2z * v)
+    # the depth level of each pixel, from its outermost sample offset (see ssao.cl)
+    rmax = np.maximum(np.abs(m00) + np.abs(m01), np.abs(m10) + np.abs(m11)) if tangent else \
+        np.maximum(radx, rady)
+    outer = radii[7] if back_z is not None else radii[3]
+    nlev = len(_fx.depth_levels(w, h, _fx.mip_reach(max_px, radius_power, back_z is not None))) - 1 \
+        if mips else 0
+    e = ((np.asarray(f32(outer) * rmax, np.float32).view(np.int32) >> 23) & 0xFF) - 127 - _fx.MIP_Q
+    lev = np.clip(e, 0, nlev)
+    ls = (2.0 ** lev).astype(np.float32)
+    li = (f32(1) / ls).astype(np.float32)
     ao = np.zeros((h, w), np.float32)
     for j in range(top):
         bx, by = dirs[j]
@@ -188,7 +207,7 @@ def upsample(lo, lz, z):
 def ssao(position, normal, samples=16, radius=1.0, intensity=None, scale=None, bias=None,
          depth=None, fov_y=None, back_position=None, lod=False, far=None, blur_radius=0,
          seed=0, half_res=False, max_radius_px=None, cutoff=None, falloff=None,
-         radius_mult=None, pattern=None, contrast=None, radius_power=None) -> np.ndarray:
+         radius_mult=None, pattern=None, contrast=None, radius_power=None, mips=True) -> np.ndarray:
     """Reference of :func:`gpgpu_fx.ssao` (same parameters; ``blur_radius`` = ``blur``)."""
     prm = _fx.resolve_params(samples, back_position is not None, radius, intensity, scale, bias,
                              radius_mult, cutoff, falloff, pattern, contrast, radius_power)
@@ -209,7 +228,7 @@ def ssao(position, normal, samples=16, radius=1.0, intensity=None, scale=None, b
     max_px = (max(h, w) / 4 if max_radius_px is None else max_radius_px) / step
     ao = occlusion(zl, nl, bz, lcam, radius * prm["radius_mult"], samples, prm["intensity"],
                    prm["scale"], prm["bias"], seed, max_px, lod, lod_far, prm["range2"], n_ok,
-                   prm["window"], prm["tangent"], prm["contrast"], prm["radius_power"])
+                   prm["window"], prm["tangent"], prm["contrast"], prm["radius_power"], mips)
     if half_res:
         ao = upsample(ao, zl, z)
     if blur_radius:
