@@ -629,6 +629,16 @@ __kernel void ssao_upsample(__global const float* restrict lo, __global const fl
     out[i] = (zp > 0.0f) ? v : 0.0f;
 }
 
+// Every k-th pixel of every k-th row of a ch-channel float image (quality="auto"'s
+// small copy of the G-buffer).
+__kernel void ssao_decimate(__global const float* restrict src, int ch, int sw, int w, int h, int k,
+                            __global float* restrict dst) {
+    int x = get_global_id(0), y = get_global_id(1);
+    if (x >= w || y >= h) return;
+    int s = (y * k * sw + x * k) * ch, d = (y * w + x) * ch;
+    for (int c = 0; c < ch; c++) dst[d + c] = src[s + c];
+}
+
 // The article's composite: colour (ambient) times (1 - AO); channels past RGB (alpha)
 // are kept. One work-item per pixel of a ch-channel float image.
 __kernel void composite_ao(__global const float* restrict color, __global const float* restrict ao,

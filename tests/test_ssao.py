@@ -448,6 +448,28 @@ def test_quality_auto_meets_budget(scenes):
     assert fx._setting_cost(tight) >= fx._setting_cost(pick)
     ao = fx.ssao(sc.position, sc.normal, radius=1.0, quality="auto", error_budget=0.03)
     assert ao.shape == (H, W) and np.isfinite(ao).all()
+    # the estimate is honest: the picked setting's error against a 32-sample run on the
+    # full frame is near the estimate made on the small copy
+    p = pick
+    full = fx.ssao(sc.position, sc.normal, radius=1.0, samples=p["samples"], half_res=p["half_res"],
+                   blur=p["blur"])
+    ref32 = fx.ssao(sc.position, sc.normal, radius=1.0, samples=32)
+    assert rmse(full, ref32, sc.valid) <= 0.03 + 0.01
+
+
+def test_quality_auto_on_device_images_reads_back_only_the_small_copy(scenes, monkeypatch):
+    from gpgpu_fx.image import DeviceImage
+
+    sc = scenes["box"]
+    want = fx.auto_quality(sc.position, sc.normal, radius=1.0, error_budget=0.03)
+    P, N = DeviceImage.from_numpy(sc.position), DeviceImage.from_numpy(sc.normal)
+    shapes, real = [], DeviceImage.to_numpy
+    monkeypatch.setattr(DeviceImage, "to_numpy", lambda self: shapes.append(self.shape) or real(self))
+    got = fx.auto_quality(P, N, radius=1.0, error_budget=0.03)
+    monkeypatch.undo()
+    assert got == want  # the device copy is the numpy slice, bit for bit
+    k = got["k"]
+    assert k >= 2 and shapes and all(s[0] <= -(-H // k) and s[1] <= -(-W // k) for s in shapes)
 
 
 def test_bad_parameters_are_usage_errors(scenes):

@@ -527,9 +527,10 @@ def ssao(
         Compute at half resolution and upsample depth-aware.
     quality
         ``"auto"``: pick the cheapest (samples, half_res, blur) whose error against a
-        32-sample run on a half-size copy is within ``error_budget`` (RMSE); overrides
-        ``samples``, ``half_res`` and ``blur``. It reads the G-buffer on the host (a
-        download for DeviceImage input) to make its half-size copy.
+        32-sample run on a decimated copy (about 480x270) is within ``error_budget``
+        (RMSE over foreground pixels); overrides ``samples``, ``half_res`` and ``blur``
+        (:func:`auto_quality`). The copy is made on the device for DeviceImage input;
+        each probe reads back its small result.
     error_budget
         RMSE budget of ``quality="auto"``.
     max_radius_px
@@ -582,7 +583,10 @@ def ssao(
             raise UsageError(f"ssao: quality must be None or 'auto', got {quality!r}")
         pick = auto_quality(position, normal, radius=radius, intensity=intensity, scale=scale,
                             bias=bias, depth=depth, fov_y=fov_y, back_position=back_position,
-                            far=far, seed=seed, error_budget=error_budget, device=device)
+                            lod=lod, far=far, seed=seed, error_budget=error_budget,
+                            max_radius_px=max_radius_px, cutoff=cutoff, falloff=falloff,
+                            radius_mult=radius_mult, pattern=pattern, contrast=contrast,
+                            radius_power=radius_power, mips=mips, device=device)
         samples, half_res, blur = pick["samples"], pick["half_res"], pick["blur"]
     samples = int(samples)
     if samples < 4 or samples > 4 * MAX_ITER or samples % 4:
@@ -785,35 +789,59 @@ def _dirs_buffer(dev: Device, iterations: int, power: float):
                   lambda: np.concatenate([base_directions(iterations)[0].ravel(), sample_radii(power)])[None])
 
 
+AUTO_PIXELS = 1 << 17  # quality="auto" probes a copy of about this many pixels (~480x270)
+
+
+def _decimate(img, k: int):
+    """Every ``k``-th pixel of every ``k``-th row: on the device for a DeviceImage (no
+    download), by slicing for numpy; None stays None."""
+    if img is None or k == 1:
+        return img
+    if not isinstance(img, DeviceImage):
+        return np.ascontiguousarray(np.asarray(img, np.float32)[::k, ::k])
+    _check_float(img, "input", 1)
+    h, w = -(-img.height // k), -(-img.width // k)
+    out = DeviceImage.empty((h, w) if img.channels == 1 else (h, w, img.channels), np.float32, img.device)
+    dev = img.device
+    dev.launch(dev.kernel("ssao.cl", "ssao_decimate"), (w, h), LOCAL, img.buffer,
+               np.int32(img.channels), np.int32(img.width), np.int32(w), np.int32(h), np.int32(k),
+               out.buffer, label="ssao_auto")
+    return out
+
+
 def auto_quality(position, normal, *, error_budget: float = 0.03, **kw) -> dict:
     """The cheapest setting of ``_AUTO_SETTINGS`` meeting ``error_budget``.
 
-    The error of each setting is estimated as its RMSE against a 32-sample run, both on a
-    half-size copy of the G-buffer (every second pixel, so the pixel radius halves with
-    it): "model no more than a scene needs". Returns the setting plus ``estimated_rmse``.
+    The error of each setting is estimated as its RMSE (foreground pixels) against a
+    32-sample run, both on a copy of the G-buffer decimated to about ``AUTO_PIXELS``
+    pixels (every k-th pixel, k >= 2, so the pixel radius shrinks with it; made on the
+    device for DeviceImage input): "model no more than a scene needs". Settings are tried
+    cheapest first and the first within budget wins. Returns the setting plus
+    ``estimated_rmse`` and the decimation ``k``. ``kw``: the other :func:`ssao`
+    parameters (``samples``, ``half_res``, ``blur`` and ``quality`` are ignored).
     """
-    def half(a):
-        if a is None:
-            return None
-        a = as_numpy(a)
-        return np.ascontiguousarray(a[::2, ::2], dtype=np.float32)
-
-    kw = {k: v for k, v in kw.items() if k not in ("samples", "half_res", "blur", "quality")}
-    # without fov_y the projection is derived from the half-size buffer itself, which
-    # halves the focal length with the image
-    small = dict(kw, depth=half(kw.get("depth")), back_position=half(kw.get("back_position")))
-    ps, ns = half(position), half(normal)
-    ref = ssao(ps, ns, samples=32, **small)
-    best = None
+    h, w = (position.height, position.width) if isinstance(position, DeviceImage) else np.shape(position)[:2]
+    k = max(2, math.ceil(math.sqrt(h * w / AUTO_PIXELS)))
+    kw = {n: v for n, v in kw.items() if n not in ("samples", "half_res", "blur", "quality")}
+    # without fov_y the projection is derived from the small buffer itself, which divides
+    # the focal length by k with the image; an explicit pixel clamp shrinks alike
+    small = dict(kw, depth=_decimate(kw.get("depth"), k), back_position=_decimate(kw.get("back_position"), k))
+    if small.get("max_radius_px") is not None:
+        small["max_radius_px"] = small["max_radius_px"] / k
+    ps, ns = _decimate(position, k), _decimate(normal, k)
+    z = small["depth"] if small["depth"] is not None else ps
+    z = as_numpy(z)
+    z = z if z.ndim == 2 else z[..., 2]
+    fg = ~_background(z, FAR_DEFAULT if kw.get("far") is None else float(kw["far"]))
+    if not fg.any():
+        return dict(samples=4, half_res=True, blur=0, estimated_rmse=0.0, k=k)
+    ref = as_numpy(ssao(ps, ns, samples=32, **small))[fg]
     for s in sorted(_AUTO_SETTINGS, key=_setting_cost):
-        est = ssao(ps, ns, samples=s["samples"], half_res=s["half_res"], blur=s["blur"], **small)
+        est = as_numpy(ssao(ps, ns, samples=s["samples"], half_res=s["half_res"], blur=s["blur"], **small))[fg]
         err = float(np.sqrt(np.mean((est - ref) ** 2)))
         if err <= error_budget:
-            best = dict(s, estimated_rmse=err)
-            break
-    if best is None:
-        best = dict(samples=32, half_res=False, blur=0, estimated_rmse=0.0)
-    return best
+            return dict(s, estimated_rmse=err, k=k)
+    return dict(samples=32, half_res=False, blur=0, estimated_rmse=0.0, k=k)
 
 
 @register("composite_ao", inputs=("color", "ao"))
