@@ -6,6 +6,8 @@
 // Sample pattern (the article's): base vectors reflected by a vector from a tiled 64x64
 // random-normal texture, the same vector rotated 45 degrees, at 0.25/0.5/0.75/1.0 of the
 // screen radius; the back-face variant adds 0.375/0.625/0.875/1.125 on the back buffer.
+// SLICE = 1 (estimator="slice", an addition) reads the same samples as the two sides of
+// GTAO slices instead (see slice_cos / SIDE below).
 //
 // Layout (packed by ssao_prep): the kernel gathers one float per sample, the view depth
 // z (0 = background), and rebuilds the view-space position from the pinhole model,
@@ -368,6 +370,94 @@ S_INLINE float ao_term(__global const float* restrict zb, int px, int py, float 
     return (inside && qz > 0.0f && num > 0.0f && l2 < range2) ? t : 0.0f;
 }
 
+// -- SLICE = 1: the slice estimator ------------------------------------------------------
+// Instead of summing the article's per-sample term, each pattern direction is one side of
+// a slice through the view vector (Jimenez et al., "Practical Real-Time Strategies for
+// Accurate Indirect Occlusion", SIGGRAPH 2016 course: GTAO; as in Intel's XeGTAO): the
+// side's samples give the horizon, the largest cosine to the view vector V of q - p
+// (each lowered towards the tangent line's by the distance window: cutoff, falloff;
+// occluders past the ray length hide nothing), and the cosine-weighted visible arc from
+// the horizon to the tangent line is integrated in closed form. With n the angle of the
+// normal projected into the slice (length L) and h the horizon angle, both from V, GTAO's
+// arc
+//     L (cos n + 2 h sin n - cos(2 h - n)) / 4
+// is, in cos h = c, 0.5 (nv (1 - c^2) + ls F(c)), nv = n.V, ls = L sin n and
+// F(c) = acos c - c sqrt(1 - c^2) (no angle needed). Occlusion = 1 - the sum of the arcs
+// over the sum of the open arcs (c at the tangent line): with few slices the open sum of
+// a tilted normal is not exactly 1, and a plane must stay open. The article's intensity,
+// contrast, radius and the windows keep their meaning; scale and bias are unused.
+// F in arithmetic: (1 - |c|)^1.5 times a cubic least-squares fit (|error| < 5e-5;
+// F(-c) = pi - F(c)); acos is a scalar library call on PoCL.
+S_INLINE float s_arcf(float c) {
+    float a = S_FABS(c), u = 1.0f - a;
+    float r = u * gfx_sqrt(u) * (1.5708461f + a * (0.355134f + a * (-0.04943463f + 0.00911253f * a)));
+    return c < 0.0f ? 3.14159265f - r : r;
+}
+
+// The horizon candidate of one sample: the cosine to V of q - p moved into the slice
+// plane along the tangent plane (pixel rounding puts q off the plane; moving it along
+// t = a - n (n.a), a the slice axis, keeps a point of the pixel's own tangent plane on
+// the tangent line, so a plane stays open), lowered towards `low` (the tangent line's)
+// by the distance window; `low` when q holds no occluder (off screen, background) or
+// when rounding took it more than 60 degrees out of the plane or to the slice's other
+// side (e, o, ev = e.V, on = n.o: see SIDE). d'' = d - t k, k = (d.a) / (t.a),
+// t.a = |a|^2 - (n.a)^2 = 1 / irq2: d''.V = d.V + (n.V)(n.a) k,
+// |d''|^2 = |d|^2 - k (d.a - 2 (n.d)(n.a)).
+S_INLINE float slice_cos(__global const float* restrict zb, int px, int py, float ox, float oy,
+                         int w, int h, float ifx, float ify, float cx, float cy,
+                         float p2, float n0, float n1, float n2, float v0, float v1, float v2,
+                         float a0, float a1, float a2, float na, float nv, float irq2, float low,
+                         float e0, float e1, float ev, float on,
+                         float range2, float fa, float fb) {
+    float fqx = S_FLOOR((float)px + ox + 0.5f), fqy = S_FLOOR((float)py + oy + 0.5f);
+    int qx = (int)fqx, qy = (int)fqy;
+    int inside = qx >= 0 && qx < w && qy >= 0 && qy < h;
+    float qz = zb[S_CLAMPI(qy, 0, h - 1) * w + S_CLAMPI(qx, 0, w - 1)];
+    float dz = qz - p2;
+    float d0 = dz * ((fqx + 0.5f - cx) * ifx) + p2 * ((fqx - (float)px) * ifx);
+    float d1 = dz * ((fqy + 0.5f - cy) * ify) + p2 * ((fqy - (float)py) * ify);
+    float l2 = d0 * d0 + d1 * d1 + dz * dz;
+    float da = d0 * a0 + d1 * a1 + dz * a2, dn = d0 * n0 + d1 * n1 + dz * n2;
+    float k = da * irq2;
+    float m2 = l2 - k * (da - 2.0f * dn * na);
+    float dv = d0 * v0 + d1 * v1 + dz * v2 + nv * na * k;  // d''.V
+    float c = dv / gfx_sqrt(m2);
+    // d''.o, o = e - (e.V) V the side's direction: t.o = -(n.a)(n.o), n.o = on
+    float side = d0 * e0 + d1 * e1 - ev * (dv - nv * na * k) + k * na * on;
+    float win = S_FMIN(S_FMAX(fa - l2 * fb, 0.0f), 1.0f);
+    // a sample rounded far out of the plane or past V (sub-pixel radii) says nothing
+    // about this side
+    int ok = inside && qz > 0.0f && m2 > 0.25f * l2 && side > 0.0f && l2 < range2;
+    return ok ? low + (c - low) * win : low;
+}
+
+// One side of a slice: pixel offsets (ox, oy) of the full radius, its radii k1, k2 (and
+// kb1, kb2 on the back-face buffer when BACK); adds its arc to ao and its open arc to op.
+// e = (ox / fx, oy / fy, 0) is the offset's view-space direction; the slice plane is
+// spanned by V and e, its axis a = e x V (|a|^2 = |e|^2 - (e.V)^2); the projected normal
+// has L^2 = 1 - (n.a)^2 / |a|^2, L cos n = n.V and L sin n = n.(e - (e.V) V) / |a|.
+// Measured at 1920x1080, 16 samples (PoCL, 2 cores): ssao_main ~1.5x the article's.
+#define SLICE_COS(buf, k) slice_cos(buf, x, y, sox * (k), soy * (k), w, h, ifx, ify, cx, cy, \
+                                    p2, n0, n1, n2, v0, v1, v2, sa0, sa1, sa2, sna, nv, srq * srq, \
+                                    -ssn, se0, se1, sev, son, range2, fa, fb)
+#define SIDE(ox, oy, k1, k2, kb1, kb2) {                                                  \
+        float sox = (ox), soy = (oy);                                                     \
+        float se0 = sox * ifx, se1 = soy * ify;                                           \
+        float sev = se0 * v0 + se1 * v1;                                                  \
+        float saa = se0 * se0 + se1 * se1 - sev * sev;                                    \
+        float sa0 = se1 * v2, sa1 = -se0 * v2, sa2 = se0 * v1 - se1 * v0;                 \
+        float sna = n0 * sa0 + n1 * sa1 + n2 * sa2;                                       \
+        float son = se0 * n0 + se1 * n1 - sev * nv;                                       \
+        float sra = gfx_sqrt(saa), srq = 1.0f / gfx_sqrt(S_FMAX(saa - sna * sna, 1e-30f)); \
+        float ssn = S_FMIN(S_FMAX(son * srq, -1.0f), 1.0f);     /* sin n */               \
+        float sls = son / sra;                                  /* L sin n */             \
+        float shc = S_FMAX(SLICE_COS(zb, k1), SLICE_COS(zb, k2));                         \
+        if (BACK) shc = S_FMAX(shc, S_FMAX(SLICE_COS(back, kb1), SLICE_COS(back, kb2)));  \
+        shc = S_FMIN(S_FMAX(shc, -ssn), 1.0f);                                            \
+        ao += 0.5f * (nv * (1.0f - shc * shc) + sls * s_arcf(shc));                       \
+        op += 0.5f * (nv * (1.0f - ssn * ssn) + sls * s_arcf(-ssn));                      \
+    }
+
 // ITER (iterations = samples / 4, 1..8) and BACK (back-face buffer) are build options:
 // a fully unrolled, uniform sample loop leaves the work-item loop innermost, which is
 // what PoCL/LLVM vectorise. LOD (per-pixel iterations) masks the unrolled iterations
@@ -377,6 +467,9 @@ S_INLINE float ao_term(__global const float* restrict zb, int px, int py, float 
 #endif
 #ifndef BACK
 #define BACK 0
+#endif
+#ifndef SLICE
+#define SLICE 0
 #endif
 #ifndef TANGENT
 #define TANGENT 0
@@ -388,6 +481,18 @@ S_INLINE float ao_term(__global const float* restrict zb, int px, int py, float 
 
 #define TERM(buf, ux, uy, k) ao_term(buf, x, y, (ux) * (k), (uy) * (k), w, h, ifx, ify, cx, cy, \
                                       p0, p1, p2, n0, n1, n2, bias, sc, range2, fa, fb)
+#if SLICE
+#define ACCUMULATE                                                                        \
+        SIDE(ax, ay, rk0, rk2, rb0, rb2) SIDE(ex, ey, rk1, rk3, rb1, rb3)
+#else
+#define ACCUMULATE                                                                        \
+        ao += TERM(zb, ax, ay, rk0) + TERM(zb, ex, ey, rk1)                             \
+            + TERM(zb, ax, ay, rk2) + TERM(zb, ex, ey, rk3);                            \
+        if (BACK) {                                                                       \
+            ao += TERM(back, ax, ay, rb0) + TERM(back, ex, ey, rb1)                       \
+                + TERM(back, ax, ay, rb2) + TERM(back, ex, ey, rb3);                      \
+        }
+#endif
 #define ITERATION(j)                                                                      \
     if (ITER > (j) && (!LODK || it > (j))) {                                              \
         float bx = dirs[2 * (j)], by = dirs[2 * (j) + 1];                                 \
@@ -397,12 +502,7 @@ S_INLINE float ao_term(__global const float* restrict zb, int px, int py, float 
         float sx = MAPX(ax, ay), sy = MAPY(ax, ay);  /* to pixels */                      \
         float tx = MAPX(ex, ey), ty = MAPY(ex, ey);                                       \
         ax = sx; ay = sy; ex = tx; ey = ty;                                               \
-        ao += TERM(zb, ax, ay, rk0) + TERM(zb, ex, ey, rk1)                             \
-            + TERM(zb, ax, ay, rk2) + TERM(zb, ex, ey, rk3);                            \
-        if (BACK) {                                                                       \
-            ao += TERM(back, ax, ay, rb0) + TERM(back, ex, ey, rb1)                       \
-                + TERM(back, ax, ay, rb2) + TERM(back, ex, ey, rb3);                      \
-        }                                                                                 \
+        ACCUMULATE                                                                        \
     }
 
 // dirs: ITER unit base vectors evenly spaced (360 / ITER degrees; the article's 4 at 16
@@ -451,6 +551,12 @@ __kernel void ssao_main(__global const float* restrict zb, __global const float*
     // radius / p.z, clamped so a pixel at z -> 0 samples a bounded screen footprint
     float zinv = 1.0f / z;
     float radx = S_FMIN(radius * fx * zinv, max_px), rady = S_FMIN(radius * fy * zinv, max_px);
+#if SLICE
+    float pli = 1.0f / gfx_sqrt(p0 * p0 + p1 * p1 + p2 * p2);
+    float v0 = -p0 * pli, v1 = -p1 * pli, v2 = -p2 * pli;  // the view vector, towards the eye
+    float nv = S_FMAX(n0 * v0 + n1 * v1 + n2 * v2, 0.0f);
+    float op = 0.0f;  // the open arcs
+#endif
     // The pattern's unit 2D directions to pixel offsets, a 2x2 matrix per pixel.
     // TANGENT = 0, the article: a disk on the screen, radius / z pixels.
     // TANGENT = 1: a disk of that radius on the pixel's tangent plane (orthonormal basis
@@ -490,7 +596,12 @@ __kernel void ssao_main(__global const float* restrict zb, __global const float*
     float ao = 0.0f;
     ITERATION(0) ITERATION(1) ITERATION(2) ITERATION(3)
     ITERATION(4) ITERATION(5) ITERATION(6) ITERATION(7)
+#if SLICE
+    // occlusion 1 - visibility, visibility = the arcs over the open arcs
+    float v = S_FMIN(S_FMAX((op > 0.0f ? 1.0f - ao / op : 0.0f) * intensity, 0.0f), 1.0f);
+#else
     float v = S_FMIN(ao * intensity / (float)(it * (BACK ? 8 : 4)), 1.0f);
+#endif
     // contrast: v + k v (1 - v), monotone on [0, 1] for |k| <= 1; the role of the final
     // power of HBAO+ (PowerExponent) and XeGTAO (FinalValuePower), 1 - (1 - v)^p ~ the
     // same with k = p - 1, without a pow() call (a scalar libm call on PoCL)

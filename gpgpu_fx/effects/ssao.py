@@ -11,7 +11,8 @@ multiplier, occluder-distance window, final contrast) are fitted per sample coun
 :mod:`gpgpu_fx.calibrate` against ray-traced AO with ray length ``radius`` (PARAMS).
 Refinements to the article, each off by a parameter: sample directions evenly spaced
 for every count, the distance window, the contrast curve, the camera fitted on the
-device (no host round trip for DeviceImage input).
+device (no host round trip for DeviceImage input), and ``estimator="slice"``: the same
+samples integrated as GTAO's horizon slices (more accurate, slower; see :func:`ssao`).
 """
 
 from __future__ import annotations
@@ -73,13 +74,52 @@ INTENSITY, SCALE, BIAS = _P16["intensity"], _P16["scale"], _P16["bias"]
 RADIUS_MULT, CUTOFF = _P16["radius_mult"], _P16["cutoff"]
 
 
-def calibrated(samples: int, back: bool = False) -> dict[str, float]:
-    """The calibrated defaults (see PARAMS) for a sample count, with or without the
-    back-face buffer (nearest calibrated count when that one has none; without a
-    back-face set, the front-only one)."""
-    keys = [k for k in PARAMS if k[1] == back] or [k for k in PARAMS if not k[1]]
+# The same for estimator="slice" (GTAO's slice integral over the same samples, see
+# ssao()), fitted by `python -m gpgpu_fx.calibrate --estimator slice --samples 4 8 12 16
+# 20 24 28 32` (and `--samples 16 --back`); scale and bias are unused there (0).
+SLICE_PARAMS: dict[tuple[int, bool], dict[str, float]] = {
+    (4, False): dict(intensity=0.5639, scale=0.0, bias=0.0, radius_mult=0.9439, cutoff=2.256,
+                     falloff=0.2833, contrast=0.7848),  # 0.0942 / 0.721
+    (8, False): dict(intensity=0.6989, scale=0.0, bias=0.0, radius_mult=0.9718, cutoff=2.368,
+                     falloff=0.2826, contrast=0.7502),  # 0.0539 / 0.913
+    (12, False): dict(intensity=0.7707, scale=0.0, bias=0.0, radius_mult=1.0078, cutoff=2.3265,
+                      falloff=0.3053, contrast=0.6791),  # 0.0426 / 0.946
+    (16, False): dict(intensity=0.7913, scale=0.0, bias=0.0, radius_mult=1.0549, cutoff=2.3552,
+                      falloff=0.3124, contrast=0.6487),  # 0.0381 / 0.957
+    (20, False): dict(intensity=0.7841, scale=0.0, bias=0.0, radius_mult=0.9782, cutoff=2.2415,
+                      falloff=0.3369, contrast=0.7004),  # 0.0359 / 0.962
+    (24, False): dict(intensity=0.7973, scale=0.0, bias=0.0, radius_mult=1.0202, cutoff=2.3062,
+                      falloff=0.3149, contrast=0.6706),  # 0.0347 / 0.964
+    (28, False): dict(intensity=0.8007, scale=0.0, bias=0.0, radius_mult=1.0067, cutoff=2.275,
+                      falloff=0.3259, contrast=0.6807),  # 0.0342 / 0.965
+    (32, False): dict(intensity=0.8119, scale=0.0, bias=0.0, radius_mult=1.0442, cutoff=2.258,
+                      falloff=0.3372, contrast=0.6452),  # 0.0336 / 0.966
+    (16, True): dict(intensity=0.8584, scale=0.0, bias=0.0, radius_mult=0.9737, cutoff=1.7986,
+                     falloff=0.3589, contrast=0.6897),  # 0.0445 / 0.941
+}
+# Its 16-sample record (as CALIBRATION; tests check the held-out one). The bar (RMSE <=
+# 0.05, correlation >= 0.95 per scene) is met for sphere, wall and corner, not for box;
+# Blender (ssao(P, N, depth=z, radius=1) vs 1 - Cycles AO): correlation 0.934, RMSE 0.061.
+SLICE_CALIBRATION = {
+    "samples": 16, "size": (192, 144), "spp": 256, "holdout_size": (160, 120),
+    "rmse": {"sphere": 0.0217, "wall": 0.0234, "corner": 0.0441, "box": 0.0521, "all": 0.0377},
+    "correlation": {"sphere": 0.9791, "wall": 0.9805, "corner": 0.968, "box": 0.8979,
+                    "all": 0.9575},
+    "holdout_rmse": {"sphere": 0.0214, "wall": 0.0232, "corner": 0.0452, "box": 0.0526,
+                     "all": 0.0381},
+    "holdout_correlation": {"sphere": 0.9798, "wall": 0.9809, "corner": 0.9664, "box": 0.8959,
+                            "all": 0.9566},
+}
+
+
+def calibrated(samples: int, back: bool = False, estimator: str = "article") -> dict[str, float]:
+    """The calibrated defaults (see PARAMS; SLICE_PARAMS for ``estimator="slice"``) for a
+    sample count, with or without the back-face buffer (nearest calibrated count when
+    that one has none; without a back-face set, the front-only one)."""
+    table = SLICE_PARAMS if _slice(estimator) else PARAMS
+    keys = [k for k in table if k[1] == back] or [k for k in table if not k[1]]
     best = min(keys, key=lambda k: (abs(k[0] - samples), -k[0]))
-    return dict(PARAMS[best])
+    return dict(table[best])
 
 
 FAR_DEFAULT = 1e9  # depths at/after this (Blender writes 1e10 for sky) are background
@@ -432,6 +472,7 @@ def ssao(
     pattern: Literal["screen", "tangent"] | None = None,
     contrast: float | None = None,
     radius_power: float | None = None,
+    estimator: Literal["article", "slice"] | None = None,
     device: Device | None = None,
 ):
     """Ambient occlusion of a G-buffer, the article's SSAO.
@@ -517,6 +558,17 @@ def ssao(
     radius_power
         The pattern's radii (0.25, 0.5, 0.75, 1 of the radius; back faces 0.375 ..
         1.125) raised to this power; 1 = the article's. None: calibrated.
+    estimator
+        ``"article"`` (None, the default): the article's sum of
+        ``max(0, n.v - bias) / (1 + d)`` over the samples. ``"slice"``: the same samples
+        read as the two sides of slices through the view vector, the horizon of each
+        side integrated in closed form (the cosine-weighted visible arc of Jimenez et
+        al.'s GTAO, SIGGRAPH 2016), with its own calibrated set (SLICE_PARAMS; ``scale``
+        and ``bias`` unused). Held-out error at 16 samples (SLICE_CALIBRATION): pooled
+        RMSE 0.038 / correlation 0.956 against 0.052 / 0.919, Blender correlation with
+        Cycles AO 0.934 against 0.894; the box scene misses the bar with it too (0.053 /
+        0.896). ssao_main costs about 1.5x the article's (1920x1080, 16 samples, PoCL,
+        2 cores), over this project's speed budget, so it is not the default.
     device
         Device for numpy input.
 
@@ -541,7 +593,7 @@ def ssao(
     if blur < 0 or blur > 16:
         raise UsageError(f"ssao: blur radius must be 0..16 pixels, got {blur}")
     prm = resolve_params(samples, back_position is not None, radius, intensity, scale, bias,
-                         radius_mult, cutoff, falloff, pattern, contrast, radius_power)
+                         radius_mult, cutoff, falloff, pattern, contrast, radius_power, estimator)
     intensity, scale, bias, rmult = prm["intensity"], prm["scale"], prm["bias"], prm["radius_mult"]
     range2, (fa, fb), tangent = prm["range2"], prm["window"], prm["tangent"]
     contrast, rpow = prm["contrast"], prm["radius_power"]
@@ -590,7 +642,7 @@ def ssao(
     direct = not half_res and not blur
     ao = out if direct else DeviceImage.empty((lvl.h, lvl.w), np.float32, dev)
     k = dev.kernel("ssao.cl", "ssao_main",
-                   _main_options(samples // 4, lvl.back is not None, lod, tangent))
+                   _main_options(samples // 4, lvl.back is not None, lod, tangent, prm["slice"]))
     back_buf = lvl.back.buffer if lvl.back is not None else lvl.z.buffer
     dev.launch(k, (lvl.w, lvl.h), LOCAL, lvl.z.buffer, nrm.buffer, np.int32(nrm.channels),
                np.int32(w), np.int32(step), xf, back_buf,
@@ -624,11 +676,13 @@ def ssao(
 
 def resolve_params(samples: int, back: bool, radius: float, intensity=None, scale=None, bias=None,
                    radius_mult=None, cutoff=None, falloff=None, pattern=None, contrast=None,
-                   radius_power=None) -> dict:
+                   radius_power=None, estimator=None) -> dict:
     """The occlusion parameters of :func:`ssao` (None: the calibrated value), checked, with
-    the cutoff and falloff turned into ``range2`` and ``window`` (fa, fb) in world units
-    and ``pattern`` into ``tangent``; shared with the numpy reference."""
-    prm = calibrated(samples, back)
+    the cutoff and falloff turned into ``range2`` and ``window`` (fa, fb) in world units,
+    ``pattern`` into ``tangent`` and ``estimator`` into ``slice``; shared with the numpy
+    reference."""
+    est = "article" if estimator is None else estimator
+    prm = calibrated(samples, back, est)
     rmult = prm["radius_mult"] if radius_mult is None else float(radius_mult)
     if not rmult > 0 or not math.isfinite(rmult):
         raise UsageError(f"ssao: radius_mult must be positive, got {radius_mult}")
@@ -641,6 +695,7 @@ def resolve_params(samples: int, back: bool, radius: float, intensity=None, scal
         range2=_range2(cut, radius),
         window=_window(cut, prm["falloff"] if falloff is None else falloff, radius),
         tangent=_tangent(prm.get("pattern", "screen") if pattern is None else pattern),
+        slice=_slice(est),
         contrast=prm.get("contrast", 0.0) if contrast is None else float(contrast),
         radius_power=prm.get("radius_power", 1.0) if radius_power is None else float(radius_power),
     )
@@ -649,6 +704,12 @@ def resolve_params(samples: int, back: bool, radius: float, intensity=None, scal
     if not -1 <= out["contrast"] <= 1:
         raise UsageError(f"ssao: contrast must be in [-1, 1], got {contrast}")
     return out
+
+
+def _slice(estimator: str) -> bool:
+    if estimator not in ("article", "slice"):
+        raise UsageError(f"ssao: estimator must be 'article' or 'slice', got {estimator!r}")
+    return estimator == "slice"
 
 
 def _tangent(pattern: str) -> bool:
@@ -686,11 +747,13 @@ def _range2(cutoff: float, radius: float) -> float:
     return min((c * radius) ** 2, 3.0e38)
 
 
-def _main_options(iterations: int, back: bool, lod: bool, tangent: bool = False) -> str:
+def _main_options(iterations: int, back: bool, lod: bool, tangent: bool = False,
+                  slice_: bool = False) -> str:
     """Build options of ssao_main: the sample loop is unrolled at build time (see the
     kernel); LOD builds up to 1.5x the iterations and skips per pixel; TANGENT the
-    tangent-plane pattern."""
-    tail = f" -DBACK={int(back)}" + (" -DTANGENT=1" if tangent else "")
+    tangent-plane pattern; SLICE the slice estimator."""
+    tail = (f" -DBACK={int(back)}" + (" -DTANGENT=1" if tangent else "")
+            + (" -DSLICE=1" if slice_ else ""))
     if lod:
         top = _iterations(iterations, True)
         return f"-DITER={top} -DITER_BASE={iterations} -DLODK=1" + tail

@@ -54,7 +54,7 @@ def occlusion(z, n, back_z, cam: Camera, radius: float, samples: int, intensity:
               scale: float, bias: float, seed: int, max_px: float, lod: bool = False,
               far: float = 1.0, range2: float = 3e38, own_ok=None,
               window: tuple[float, float] = (1.0, 0.0), tangent: bool = False,
-              contrast: float = 0.0, radius_power: float = 1.0) -> np.ndarray:
+              contrast: float = 0.0, radius_power: float = 1.0, slice_: bool = False) -> np.ndarray:
     """The article's occlusion term summed over its sample pattern (see ssao.cl);
     ``own_ok``: pixels with a usable normal (others get 0 but still occlude)."""
     h, w = z.shape
@@ -67,6 +67,9 @@ def occlusion(z, n, back_z, cam: Camera, radius: float, samples: int, intensity:
     rady = np.minimum(f32(radius) * f32(cam.fy) * zinv, f32(max_px))
     ifx, ify = f32(1) / f32(cam.fx), f32(1) / f32(cam.fy)
     p = np.stack([z * (((xs + f32(0.5)) - f32(cam.cx)) * ifx), z * (((ys + f32(0.5)) - f32(cam.cy)) * ify), z], -1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        pli = f32(1) / np.sqrt(p[..., 0] * p[..., 0] + p[..., 1] * p[..., 1] + p[..., 2] * p[..., 2])
+    V = (-p * pli[..., None]).astype(np.float32)  # view vector, towards the eye (SLICE)
     rnd = random_texture(seed)[ys & 63, xs & 63]
     dirs, turn = base_directions(top)
     radii = _fx.sample_radii(radius_power)
@@ -96,6 +99,55 @@ def occlusion(z, n, back_z, cam: Camera, radius: float, samples: int, intensity:
             t = num * win / (ln + l2 * sc)
         return np.where(inside & (qz > 0) & (num > 0) & (l2 < f32(range2)), t, f32(0)).astype(np.float32)
 
+    nv = np.maximum(n[..., 0] * V[..., 0] + n[..., 1] * V[..., 1] + n[..., 2] * V[..., 2], f32(0))
+
+    def slice_cos(zb, ox, oy, a, na, irq2, low, e0, e1, ev, on):
+        fqx = np.floor(xs.astype(np.float32) + ox + f32(0.5))
+        fqy = np.floor(ys.astype(np.float32) + oy + f32(0.5))
+        qx, qy = fqx.astype(np.int64), fqy.astype(np.int64)
+        inside = (qx >= 0) & (qx < w) & (qy >= 0) & (qy < h)
+        qz = zb[np.clip(qy, 0, h - 1), np.clip(qx, 0, w - 1)]
+        dz = qz - z
+        d0 = dz * ((fqx + f32(0.5) - f32(cam.cx)) * ifx) + z * ((fqx - xs.astype(np.float32)) * ifx)
+        d1 = dz * ((fqy + f32(0.5) - f32(cam.cy)) * ify) + z * ((fqy - ys.astype(np.float32)) * ify)
+        l2 = d0 * d0 + d1 * d1 + dz * dz
+        da = d0 * a[0] + d1 * a[1] + dz * a[2]
+        dn = d0 * n[..., 0] + d1 * n[..., 1] + dz * n[..., 2]
+        k = da * irq2
+        m2 = l2 - k * (da - f32(2) * dn * na)
+        dv = d0 * V[..., 0] + d1 * V[..., 1] + dz * V[..., 2] + nv * na * k
+        with np.errstate(divide="ignore", invalid="ignore"):
+            c = dv / np.sqrt(m2)
+        side = d0 * e0 + d1 * e1 - ev * (dv - nv * na * k) + k * na * on
+        win = np.minimum(np.maximum(fa - l2 * fb, f32(0)), f32(1))
+        ok = inside & (qz > 0) & (m2 > f32(0.25) * l2) & (side > 0) & (l2 < f32(range2))
+        return np.where(ok, low + (c - low) * win, low).astype(np.float32)
+
+    def side(ox, oy, ks, kbs):
+        """One side of a slice (SIDE in ssao.cl): its arc and its open arc."""
+        v0, v1, v2 = V[..., 0], V[..., 1], V[..., 2]
+        e0, e1 = ox * ifx, oy * ify
+        ev = e0 * v0 + e1 * v1
+        aa = e0 * e0 + e1 * e1 - ev * ev
+        a = (e1 * v2, -e0 * v2, e0 * v1 - e1 * v0)
+        na = n[..., 0] * a[0] + n[..., 1] * a[1] + n[..., 2] * a[2]
+        on = e0 * n[..., 0] + e1 * n[..., 1] - ev * nv
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ra, rq = np.sqrt(aa), f32(1) / np.sqrt(np.maximum(aa - na * na, f32(1e-30)))
+            sn = np.minimum(np.maximum(on * rq, f32(-1)), f32(1))
+            ls = on / ra
+        irq2 = rq * rq
+        hc = np.maximum(slice_cos(z, ox * ks[0], oy * ks[0], a, na, irq2, -sn, e0, e1, ev, on),
+                        slice_cos(z, ox * ks[1], oy * ks[1], a, na, irq2, -sn, e0, e1, ev, on))
+        if back_z is not None:
+            hc = np.maximum(hc, np.maximum(slice_cos(back_z, ox * kbs[0], oy * kbs[0], a, na, irq2, -sn, e0, e1, ev, on),
+                                           slice_cos(back_z, ox * kbs[1], oy * kbs[1], a, na, irq2, -sn, e0, e1, ev, on)))
+        hc = np.minimum(np.maximum(hc, -sn), f32(1))
+        arc = f32(0.5) * (nv * (f32(1) - hc * hc) + ls * s_arcf(hc))
+        opn = f32(0.5) * (nv * (f32(1) - sn * sn) + ls * s_arcf(-sn))
+        return arc.astype(np.float32), opn.astype(np.float32)
+
+    op = np.zeros((h, w), np.float32)
     # the pattern's unit directions to pixel offsets (see ssao_main)
     m00, m01, m10, m11 = radx, np.zeros_like(radx), np.zeros_like(radx), rady
     if tangent:
@@ -117,17 +169,35 @@ def occlusion(z, n, back_z, cam: Camera, radius: float, samples: int, intensity:
         ex, ey = ax * rc - ay * rs, ax * rs + ay * rc
         ax, ay, ex, ey = m00 * ax + m01 * ay, m10 * ax + m11 * ay, m00 * ex + m01 * ey, m10 * ex + m11 * ey
         k = radii
+        if slice_:  # two sides of slices (SIDE in ssao.cl)
+            (s1, o1), (s2, o2) = side(ax, ay, (k[0], k[2]), (k[4], k[6])), side(ex, ey, (k[1], k[3]), (k[5], k[7]))
+            ao += np.where(it > j, s1 + s2, f32(0))
+            op += np.where(it > j, o1 + o2, f32(0))
+            continue
         s = term(z, ax * k[0], ay * k[0]) + term(z, ex * k[1], ey * k[1])
         s = s + term(z, ax * k[2], ay * k[2]) + term(z, ex * k[3], ey * k[3])
         if back_z is not None:
             s = s + term(back_z, ax * k[4], ay * k[4]) + term(back_z, ex * k[5], ey * k[5])
             s = s + term(back_z, ax * k[6], ay * k[6]) + term(back_z, ex * k[7], ey * k[7])
         ao += np.where(it > j, s, f32(0))
-    count = (it * (8 if back_z is not None else 4)).astype(np.float32)
-    v = np.minimum(ao * f32(intensity) / count, f32(1))
+    if slice_:  # occlusion 1 - visibility
+        with np.errstate(divide="ignore", invalid="ignore"):
+            vis = np.where(op > 0, f32(1) - ao / op, f32(0))
+        v = np.minimum(np.maximum(vis * f32(intensity), f32(0)), f32(1))
+    else:
+        count = (it * (8 if back_z is not None else 4)).astype(np.float32)
+        v = np.minimum(ao * f32(intensity) / count, f32(1))
     v = v + f32(contrast) * v * (f32(1) - v)
     keep = (z > 0) if own_ok is None else (z > 0) & own_ok
     return np.where(keep, v, f32(0)).astype(np.float32)
+
+
+def s_arcf(c):
+    """F(c) = acos c - c sqrt(1 - c^2) in arithmetic (as s_arcf in ssao.cl)."""
+    a = np.abs(c)
+    u = f32(1) - a
+    r = u * np.sqrt(u) * (f32(1.5708461) + a * (f32(0.355134) + a * (f32(-0.04943463) + f32(0.00911253) * a)))
+    return np.where(c < 0, f32(3.14159265) - r, r).astype(np.float32)
 
 
 def depth_weight(zq, zp, inv_sz=1.0 / DEPTH_SIGMA):
@@ -188,10 +258,12 @@ def upsample(lo, lz, z):
 def ssao(position, normal, samples=16, radius=1.0, intensity=None, scale=None, bias=None,
          depth=None, fov_y=None, back_position=None, lod=False, far=None, blur_radius=0,
          seed=0, half_res=False, max_radius_px=None, cutoff=None, falloff=None,
-         radius_mult=None, pattern=None, contrast=None, radius_power=None) -> np.ndarray:
+         radius_mult=None, pattern=None, contrast=None, radius_power=None,
+         estimator=None) -> np.ndarray:
     """Reference of :func:`gpgpu_fx.ssao` (same parameters; ``blur_radius`` = ``blur``)."""
     prm = _fx.resolve_params(samples, back_position is not None, radius, intensity, scale, bias,
-                             radius_mult, cutoff, falloff, pattern, contrast, radius_power)
+                             radius_mult, cutoff, falloff, pattern, contrast, radius_power,
+                             estimator)
     far_bg = FAR_DEFAULT if far is None else far
     position = np.asarray(position, np.float32)
     h, w = position.shape[:2]
@@ -209,7 +281,8 @@ def ssao(position, normal, samples=16, radius=1.0, intensity=None, scale=None, b
     max_px = (max(h, w) / 4 if max_radius_px is None else max_radius_px) / step
     ao = occlusion(zl, nl, bz, lcam, radius * prm["radius_mult"], samples, prm["intensity"],
                    prm["scale"], prm["bias"], seed, max_px, lod, lod_far, prm["range2"], n_ok,
-                   prm["window"], prm["tangent"], prm["contrast"], prm["radius_power"])
+                   prm["window"], prm["tangent"], prm["contrast"], prm["radius_power"],
+                   prm["slice"])
     if half_res:
         ao = upsample(ao, zl, z)
     if blur_radius:
