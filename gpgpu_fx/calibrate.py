@@ -16,7 +16,10 @@ the tests' accuracy bar reads, so the recorded error is not the fit's own.
 ``python -m gpgpu_fx.calibrate`` prints the fit at 16 samples and its error on both sets;
 ``--samples 4 8 12 16 20 24 28 32`` (and ``--samples 16 --back``) fits every count: the
 PARAMS table committed in :mod:`gpgpu_fx.effects.ssao`; ``--evaluate`` prints the current
-defaults' error only.
+defaults' error only. ``--estimator slice`` fits (or evaluates) SLICE_PARAMS, the
+estimator="slice" sets; ``--extra radius_power`` adds that parameter to the fit;
+``--loss bar`` weighs the worst scene's RMSE and (1 - correlation) alike (the bar is per
+scene).
 """
 
 from __future__ import annotations
@@ -35,6 +38,9 @@ RAY_LEN = 1.0
 FIT = dict(width=192, height=144, spp=256, seed=7)
 HOLDOUT = dict(width=160, height=120, spp=256, seed=11)
 NAMES = ("intensity", "scale", "bias", "radius_mult", "cutoff", "falloff", "contrast")
+# parameters a fit may add to NAMES (--extra); evaluate() passes any of them through
+EXTRA = ("radius_power",)
+_BOUNDS = dict(radius_power=(0.25, 4.0))
 
 
 @lru_cache(maxsize=4)
@@ -59,7 +65,7 @@ def evaluate(params: dict, samples: int = 16, data=None, back: bool = False, **k
     for sc, truth in data:
         ao = fx.ssao(sc.position, sc.normal, samples=samples, radius=RAY_LEN,
                      back_position=sc.back_position if back else None,
-                     **{k: params[k] for k in NAMES if k in params}, **kw)
+                     **{k: params[k] for k in NAMES + EXTRA + ("estimator",) if k in params}, **kw)
         m = sc.valid
         out[sc.name] = dict(rmse=rmse(ao, truth, m), correlation=correlation(ao, truth, m))
         allp.append(ao[m])
@@ -69,35 +75,58 @@ def evaluate(params: dict, samples: int = 16, data=None, back: bool = False, **k
     return out
 
 
-def _loss(e: dict) -> float:
+def _loss(e: dict, kind: str = "pooled") -> float:
+    """"pooled": pooled squared error + half the worst scene's + a small term in the worst
+    scene's (1 - correlation). "bar": the bar is per scene (RMSE <= 0.05, correlation
+    >= 0.95), so the worst scene's RMSE and (1 - correlation) weigh alike, on their
+    bars' scales, plus the pooled error."""
     per = [v for k, v in e.items() if k != "all"]
-    return (e["all"]["rmse"] ** 2 + 0.5 * max(v["rmse"] for v in per) ** 2
-            + 0.02 * max(1 - v["correlation"] for v in per) ** 2)
+    worst_r = max(v["rmse"] for v in per)
+    worst_c = max(1 - v["correlation"] for v in per)
+    if kind == "bar":
+        return e["all"]["rmse"] ** 2 + worst_r ** 2 + worst_c ** 2
+    return e["all"]["rmse"] ** 2 + 0.5 * worst_r ** 2 + 0.02 * worst_c ** 2
+
+
+_START = dict(radius_power=1.0)
 
 
 def fit(samples: int = 16, data=None, start: dict | None = None, maxiter: int = 400,
-        back: bool = False) -> dict:
-    """Nelder-Mead fit of NAMES for one sample count (``back``: with the back-face
-    buffer), started from ``start`` (default: the current calibrated set)."""
+        back: bool = False, extra: tuple[str, ...] = (), loss_kind: str = "pooled",
+        fixed: dict | None = None, estimator: str = "article") -> dict:
+    """Nelder-Mead fit of NAMES (plus ``extra`` of EXTRA) for one sample count (``back``:
+    with the back-face buffer), started from ``start`` (default: the current calibrated
+    set); ``fixed``: parameters held at a value. ``estimator="slice"`` fits SLICE_PARAMS
+    (scale and bias, unused there, held at 0)."""
     from scipy.optimize import minimize
 
     data = data or dataset()
-    s0 = dict(fx.calibrated(samples, back), **(start or {}))
-    x0 = np.array([s0.get(k, 0.0) for k in NAMES], float)
-    x0[NAMES.index("falloff")] = min(x0[NAMES.index("falloff")], 0.9)  # inside the box
+    fixed = dict(fixed or {})
+    if estimator == "slice":
+        fixed = dict(dict(scale=0.0, bias=0.0), **fixed, estimator="slice")
+    names = tuple(k for k in NAMES + tuple(extra) if k not in fixed)
+    s0 = dict(fx.calibrated(samples, back, estimator), **(start or {}))
+    x0 = np.array([s0.get(k, _START.get(k, 0.0)) for k in names], float)
+    if "falloff" in names:
+        x0[names.index("falloff")] = min(x0[names.index("falloff")], 0.9)  # inside the box
 
     def loss(v):
-        p = dict(zip(NAMES, (float(a) for a in v)))
+        p = dict(zip(names, (float(a) for a in v)), **fixed)
         if (p["intensity"] <= 0 or p["scale"] < 0 or p["radius_mult"] <= 0.05 or not 0 <= p["bias"] < 0.9
                 or p["cutoff"] < 0.3 or not 0 <= p["falloff"] <= 1 or not -1 <= p["contrast"] <= 1):
             return 10.0
-        return _loss(evaluate(p, samples, data, back))
+        if any(not lo <= p[k] <= hi for k, (lo, hi) in _BOUNDS.items() if k in p):
+            return 10.0
+        return _loss(evaluate(p, samples, data, back), loss_kind)
 
     res = minimize(loss, x0, method="Nelder-Mead",
                    options=dict(maxiter=maxiter, xatol=1e-3, fatol=1e-7))
-    params = {k: round(float(v), 4) for k, v in zip(NAMES, res.x)}
-    return dict(params=params, fit=evaluate(params, samples, data, back),
-                holdout=evaluate(params, samples, holdout(), back), evaluations=int(res.nfev))
+    params = dict({k: round(float(v), 4) for k, v in zip(names, res.x)}, **fixed)
+    params.pop("estimator", None)
+    ev = dict(estimator=estimator) if estimator != "article" else {}
+    return dict(params=params, fit=evaluate(dict(params, **ev), samples, data, back),
+                holdout=evaluate(dict(params, **ev), samples, holdout(), back),
+                evaluations=int(res.nfev))
 
 
 def _short(e: dict) -> dict:
@@ -113,17 +142,26 @@ def main(argv: list[str] | None = None) -> int:
                     help="sample counts to fit (default 16)")
     ap.add_argument("--back", action="store_true", help="fit the back-face variant")
     ap.add_argument("--maxiter", type=int, default=400, help="Nelder-Mead iterations (400)")
+    ap.add_argument("--extra", nargs="*", default=[], choices=EXTRA,
+                    help="also fit these parameters (default: none)")
+    ap.add_argument("--loss", choices=("pooled", "bar"), default="pooled",
+                    help="objective (see _loss; default pooled)")
+    ap.add_argument("--estimator", choices=("article", "slice"), default="article",
+                    help="occlusion estimator to fit (PARAMS / SLICE_PARAMS; default article)")
     ap.add_argument("--evaluate", action="store_true",
                     help="only print the current defaults' error (no fit)")
     a = ap.parse_args(argv)
+    est = {} if a.estimator == "article" else dict(estimator=a.estimator)
     for s in a.samples:
-        cur = dict(fit=_short(evaluate({}, s, back=a.back)),
-                   holdout=_short(evaluate({}, s, holdout(), a.back)))
+        cur = dict(fit=_short(evaluate(est, s, back=a.back)),
+                   holdout=_short(evaluate(est, s, holdout(), a.back)))
         if a.evaluate:
-            print(json.dumps(dict(samples=s, back=a.back, current=cur)))
+            print(json.dumps(dict(samples=s, back=a.back, estimator=a.estimator, current=cur)))
             continue
-        res = fit(s, maxiter=a.maxiter, back=a.back)
-        print(json.dumps(dict(samples=s, back=a.back, current=cur, params=res["params"],
+        res = fit(s, maxiter=a.maxiter, back=a.back, extra=tuple(a.extra), loss_kind=a.loss,
+                  estimator=a.estimator)
+        print(json.dumps(dict(samples=s, back=a.back, estimator=a.estimator, current=cur,
+                              params=res["params"],
                               fit=_short(res["fit"]), holdout=_short(res["holdout"]),
                               evaluations=res["evaluations"])), flush=True)
     return 0
