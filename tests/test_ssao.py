@@ -25,10 +25,11 @@ def scenes():
 
 
 # -- stability ----------------------------------------------------------------------------
+@pytest.mark.parametrize("estimator", ["article", "slice"])
 @pytest.mark.parametrize("tilt", [1.0, 5.0, 20.0, 45.0, 89.0])
-def test_flat_plane_has_no_self_occlusion(tilt):
+def test_flat_plane_has_no_self_occlusion(tilt, estimator):
     sc = g.flat_plane(W, H, tilt)
-    ao = fx.ssao(sc.position, sc.normal, radius=1.0)
+    ao = fx.ssao(sc.position, sc.normal, radius=1.0, estimator=estimator)
     assert np.isfinite(ao).all()
     assert ao.max() < 1e-3
 
@@ -118,6 +119,8 @@ def test_same_seed_bit_identical(scenes):
     dict(cutoff=0.0), dict(cutoff=0.5, half_res=True, blur=1), dict(pattern="tangent"),
     dict(samples=24, contrast=-0.5, falloff=1.0),
     dict(samples=20, radius_power=1.5, back=True, falloff=0.2),
+    dict(estimator="slice"), dict(estimator="slice", samples=12, lod=True, back=True),
+    dict(estimator="slice", half_res=True, pattern="tangent", samples=28, world=True),
 ])
 def test_kernel_matches_numpy_reference(opts, scenes):
     sc = scenes["box"]
@@ -335,6 +338,35 @@ def test_accuracy_bar_on_analytic_scenes(holdout_data):
         assert e[k]["rmse"] <= 0.05 and e[k]["correlation"] >= 0.95
 
 
+def test_slice_estimator_reaches_its_recorded_error(holdout_data):
+    """estimator="slice" (GTAO's slice integral over the same samples) on the held-out
+    set: its recorded error (SLICE_CALIBRATION), the bar met for sphere, wall and corner,
+    the error falling with the sample count."""
+    from gpgpu_fx import calibrate
+
+    e = calibrate.evaluate(dict(estimator="slice"), 16, holdout_data)
+    for k, v in fx.SLICE_CALIBRATION["holdout_rmse"].items():
+        assert e[k]["rmse"] == pytest.approx(v, abs=2e-3)
+    for k, v in fx.SLICE_CALIBRATION["holdout_correlation"].items():
+        assert e[k]["correlation"] == pytest.approx(v, abs=2e-3)
+    for k in ("sphere", "wall", "corner"):
+        assert e[k]["rmse"] <= 0.05 and e[k]["correlation"] >= 0.95
+    assert e["all"]["rmse"] < fx.CALIBRATION["holdout_rmse"]["all"] - 0.01
+    errs = [calibrate.evaluate(dict(estimator="slice"), s, holdout_data)["all"]["rmse"]
+            for s in (8, 16, 24, 32)]
+    assert errs[0] > errs[1] > errs[2] > errs[3]
+
+
+@pytest.mark.xfail(strict=True, reason="box (held-out, 16 samples) misses the bar with the slice "
+                   "estimator too: see SLICE_CALIBRATION (halos around the boxes, the wall/floor "
+                   "crease behind them under-occluded)")
+def test_slice_estimator_bar_on_box(holdout_data):
+    from gpgpu_fx import calibrate
+
+    e = calibrate.evaluate(dict(estimator="slice"), 16, holdout_data)["box"]
+    assert e["rmse"] <= 0.05 and e["correlation"] >= 0.95
+
+
 def _blender():
     if not BLENDER.exists():
         pytest.skip("shared Blender G-buffer not present")
@@ -371,6 +403,14 @@ def test_blender_correlation_bar():
     ao = fx.ssao(P, N, depth=z, radius=1.0)
     m = (z > 0) & (z < 1e9)
     assert correlation(ao, cy, m) >= 0.9
+
+
+def test_blender_slice_estimator_meets_the_bar():
+    P, N, z, cy = _blender()
+    ao = fx.ssao(P, N, depth=z, radius=1.0, estimator="slice")
+    m = (z > 0) & (z < 1e9)
+    assert correlation(ao, cy, m) >= 0.9
+    assert rmse(ao, cy, m) < 0.07
 
 
 # -- helpers ------------------------------------------------------------------------------
@@ -418,7 +458,7 @@ def test_bad_parameters_are_usage_errors(scenes):
     sc = scenes["sphere"]
     for kw in (dict(samples=6), dict(samples=36), dict(radius=0.0), dict(blur=-1), dict(quality="best"),
                dict(cutoff=-1.0), dict(falloff=1.5), dict(pattern="disk"), dict(contrast=2.0),
-               dict(radius_power=9.0), dict(radius_mult=0.0)):
+               dict(radius_power=9.0), dict(radius_mult=0.0), dict(estimator="gtao")):
         with pytest.raises(UsageError):
             fx.ssao(sc.position, sc.normal, **kw)
 
