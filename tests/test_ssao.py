@@ -571,5 +571,9 @@ def test_cli_detects_channel_names(names, tmp_path, scenes):
     got = got[..., 0] if got.ndim == 3 else got
     want = fx.ssao(pos, sc.normal, radius=1.0)
     assert np.abs(got - want).max() < 2e-3
+    assert main(["ssao", str(src), "-o", str(out), "--estimator", "slice"]) == 0
+    got = np.asarray(read_image(out))
+    got = got[..., 0] if got.ndim == 3 else got
+    assert np.abs(got - fx.ssao(pos, sc.normal, radius=1.0, estimator="slice")).max() < 2e-3
     # flags override detection: a wrong layer name is a one-line channel error (exit 1)
     assert main(["ssao", str(src), "-o", str(out), "--position", "nosuch"]) == 1

@@ -17,6 +17,7 @@ EPILOG = """examples:
   gpgpu-fx ssao beachball.exr -o ao.exr --fov 40             # depth only: P, N derived
   gpgpu-fx ssao shared_gbuffer.exr -o lit.exr --composite     # colour x (1 - AO)
   gpgpu-fx ssao shared_gbuffer.exr -o copy.exr --add-channel  # AO added to a copy
+  gpgpu-fx ssao shared_gbuffer.exr -o ao.exr --estimator slice  # GTAO-style, more accurate
 
 Channels are detected (Blender ViewLayer.Position/Normal/Depth, P/N/Z, position/normal/
 depth); flags override. With a depth channel, P/N are taken as world-space (the
@@ -47,6 +48,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--blur", type=int, default=0, metavar="PX",
                    help="depth-aware bilateral blur radius in pixels (default 0 = none)")
     p.add_argument("--half-res", action="store_true", help="compute at half resolution, upsample")
+    p.add_argument("--estimator", choices=["article", "slice"], default="article",
+                   help="article: Mendez's per-sample sum (default); slice: the same samples "
+                   "integrated as GTAO horizon slices, closer to ray-traced AO, ~1.4x the time")
     p.add_argument("--quality", choices=["auto"], default=None,
                    help="auto: cheapest setting within --error-budget (overrides samples/blur/half-res)")
     p.add_argument("--error-budget", type=float, default=0.03, help="RMSE budget of --quality auto (0.03)")
@@ -91,7 +95,8 @@ def run(args: argparse.Namespace) -> int:
         if depth.ndim == 3:
             depth = depth[..., 0]
     kw = dict(samples=args.samples, radius=args.radius, blur=args.blur, half_res=args.half_res,
-              seed=args.seed, quality=args.quality, error_budget=args.error_budget)
+              seed=args.seed, quality=args.quality, error_budget=args.error_budget,
+              estimator=args.estimator)
     if pos_ch is None:  # depth only: view-space positions and normals from it
         pos = gpgpu_fx.position_from_depth(depth, fov_y=args.fov or 45.0)
         nrm = gpgpu_fx.normals_from_position(pos)

@@ -34,6 +34,8 @@ def _settings(quick: bool) -> list[tuple[str, dict]]:
     s += [("16 + back faces", dict(samples=16, back=True)),
           ("16 + blur 2", dict(samples=16, blur=2)),
           ("16, full-res depth only", dict(samples=16, mips=False)),
+          ("16 slice estimator", dict(samples=16, estimator="slice")),
+          ("8 slice estimator", dict(samples=8, estimator="slice")),
           ("16 + LOD", dict(samples=16, lod=True)),
           ("16 half-res", dict(samples=16, half_res=True)),
           ("32 half-res + blur 2", dict(samples=32, half_res=True, blur=2))]
@@ -200,7 +202,8 @@ def _blender_note(ctx: BenchContext) -> None:
     cy = 1.0 - np.asarray(read_image(BLENDER, "ViewLayer.Ambient Occlusion"), np.float32)[..., 0]
     m = (z > 0) & (z < 1e9)
     parts = []
-    for name, kw in (("16", {}), ("32", dict(samples=32)), ("16+blur2", dict(blur=2))):
+    for name, kw in (("16", {}), ("32", dict(samples=32)), ("16+blur2", dict(blur=2)),
+                     ("16 slice", dict(estimator="slice"))):
         ao = fx.ssao(P, N, depth=z, radius=1.0, **kw)
         parts.append(f"{name}: corr {correlation(ao, cy, m):.3f} RMSE {rmse(ao, cy, m):.3f}")
     ctx.notes.append("ssao vs Cycles AO (shared_gbuffer.exr, noise floor ~0.013 RMS): " + "; ".join(parts))
