@@ -368,7 +368,8 @@ def test_sample_directions_balanced_for_every_count(iterations):
 @pytest.mark.xfail(strict=True, reason="bar not reached (held-out set, 16 samples): corner RMSE "
                    "0.062 (correlation 0.951 meets it), box RMSE 0.062 / correlation 0.900 "
                    "(halos; the crease response is wider and shallower than the truth); "
-                   "sphere 0.030/0.969 and wall 0.048/0.963 meet it; see CALIBRATION")
+                   "sphere 0.030/0.969 and wall 0.048/0.963 meet it; see CALIBRATION. The opt-in "
+                   "estimator='slice' meets it on corner too, not on box (test below)")
 def test_accuracy_bar_on_analytic_scenes(holdout_data):
     from gpgpu_fx import calibrate
 
@@ -436,7 +437,8 @@ def test_blender_correlation_with_cycles_ao():
 @pytest.mark.xfail(strict=True, reason="bar not reached at the defaults (16 samples, blur=0): "
                    "correlation 0.894 with Cycles AO (16-sample noise, halo residue); met with "
                    "blur=1 (0.908), blur=2 (0.910) or 24 samples (0.900), which the API's "
-                   "defaults (samples=16, blur=0) leave off")
+                   "defaults (samples=16, blur=0) leave off; the opt-in estimator='slice' "
+                   "reaches 0.934 (test above)")
 def test_blender_correlation_bar():
     P, N, z, cy = _blender()
     ao = fx.ssao(P, N, depth=z, radius=1.0)
