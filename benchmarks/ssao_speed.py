@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 
+from gpgpu_fx.bench.ssao import _kw
 from gpgpu_fx.effects import ssao as fx
 from gpgpu_fx.image import DeviceImage
 from gpgpu_fx.runtime import get_device
@@ -40,9 +41,7 @@ def main() -> None:
     pos, nrm, back = (DeviceImage.from_numpy(x, dev) for x in (sc.position, sc.normal, sc.back_position))
 
     def call(opts: dict):
-        kw = dict(opts)
-        if kw.pop("back", False):
-            kw["back_position"] = back
+        kw = _kw(opts, back)
         return lambda: fx.ssao(pos, nrm, radius=1.0, **kw)
 
     res = time_interleaved({k: call(v) for k, v in VARIANTS.items()}, repeat=a.repeat, device=dev)

@@ -394,7 +394,7 @@ S_INLINE int mip_level(float r, int nlev) {
 // background samples hold no occluder and add nothing, so borders and sky never darken
 // a pixel. cam = (1/fx, 1/fy, cx, cy); (off, lw, lh, ls, li): the depth level read.
 S_INLINE float ao_term(__global const float* restrict zb, int px, int py, float ox, float oy,
-                       int w, int h, float ifx, float ify, float cx, float cy,
+                       float ifx, float ify, float cx, float cy,
                        float p0, float p1, float p2, float n0, float n1, float n2,
                        float bias, float scale, float range2, float fa, float fb,
                        int off, int lw, int lh, float ls, float li) {
@@ -410,14 +410,6 @@ S_INLINE float ao_term(__global const float* restrict zb, int px, int py, float 
     float win = S_FMIN(S_FMAX(fa - l2 * fb, 0.0f), 1.0f);
     float t = num * win / (len + l2 * scale);
     return (inside && qz > 0.0f && num > 0.0f && l2 < range2) ? t : 0.0f;
-}
-
-// Level j of the chain from level j - 1 (decimation: every second pixel of every second
-// row); the chain lives in one buffer, level 0 written by ssao_prep.
-__kernel void ssao_mip(__global float* zb, int src_off, int src_w, int dst_off, int dst_w, int dst_h) {
-    int x = get_global_id(0), y = get_global_id(1);
-    if (x >= dst_w || y >= dst_h) return;
-    zb[dst_off + y * dst_w + x] = zb[src_off + 2 * y * src_w + 2 * x];
 }
 
 // -- SLICE = 1: the slice estimator ------------------------------------------------------
@@ -454,7 +446,7 @@ S_INLINE float s_arcf(float c) {
 // t.a = |a|^2 - (n.a)^2 = 1 / irq2: d''.V = d.V + (n.V)(n.a) k,
 // |d''|^2 = |d|^2 - k (d.a - 2 (n.d)(n.a)).
 S_INLINE float slice_cos(__global const float* restrict zb, int px, int py, float ox, float oy,
-                         int w, int h, float ifx, float ify, float cx, float cy,
+                         float ifx, float ify, float cx, float cy,
                          float p2, float n0, float n1, float n2, float v0, float v1, float v2,
                          float a0, float a1, float a2, float na, float nv, float irq2, float low,
                          float e0, float e1, float ev, float on,
@@ -482,7 +474,7 @@ S_INLINE float slice_cos(__global const float* restrict zb, int px, int py, floa
 // spanned by V and e, its axis a = e x V (|a|^2 = |e|^2 - (e.V)^2); the projected normal
 // has L^2 = 1 - (n.a)^2 / |a|^2, L cos n = n.V and L sin n = n.(e - (e.V) V) / |a|.
 // Measured at 1920x1080, 16 samples (PoCL, 2 cores): ssao_main ~1.5x the article's.
-#define SLICE_COS(buf, k) slice_cos(buf, x, y, sox * (k), soy * (k), w, h, ifx, ify, cx, cy, \
+#define SLICE_COS(buf, k) slice_cos(buf, x, y, sox * (k), soy * (k), ifx, ify, cx, cy,     \
                                     p2, n0, n1, n2, v0, v1, v2, sa0, sa1, sa2, sna, nv, srq * srq, \
                                     -ssn, se0, se1, sev, son, range2, fa, fb, lo, lw, lh, ls, li)
 #define SIDE(ox, oy, k1, k2, kb1, kb2) {                                                  \
@@ -524,7 +516,7 @@ S_INLINE float slice_cos(__global const float* restrict zb, int px, int py, floa
 #define ITER_BASE ITER
 #endif
 
-#define TERM(buf, ux, uy, k) ao_term(buf, x, y, (ux) * (k), (uy) * (k), w, h, ifx, ify, cx, cy, \
+#define TERM(buf, ux, uy, k) ao_term(buf, x, y, (ux) * (k), (uy) * (k), ifx, ify, cx, cy,     \
                                          p0, p1, p2, n0, n1, n2, bias, sc, range2, fa, fb,    \
                                          lo, lw, lh, ls, li)
 #if SLICE
@@ -633,8 +625,6 @@ __kernel void ssao_main(__global const float* restrict zb, __global const float*
     float sc = scale / radius;
     // the pattern's radii (fractions of the radius) after the directions in dirs: the
     // article's 0.25 0.5 0.75 1 (back faces 0.375 .. 1.125), or those to a power
-    // the pattern's radii (fractions of the radius) after the directions in dirs: the
-    // article's 0.25 0.5 0.75 1 (back faces 0.375 .. 1.125), or those to a power
     float rk0 = dirs[2 * ITER], rk1 = dirs[2 * ITER + 1], rk2 = dirs[2 * ITER + 2], rk3 = dirs[2 * ITER + 3];
     float rb0 = dirs[2 * ITER + 4], rb1 = dirs[2 * ITER + 5], rb2 = dirs[2 * ITER + 6], rb3 = dirs[2 * ITER + 7];
     LV_LOAD(0) LV_LOAD(1) LV_LOAD(2) LV_LOAD(3) LV_LOAD(4) LV_LOAD(5) LV_LOAD(6)
@@ -740,13 +730,15 @@ __kernel void ssao_upsample(__global const float* restrict lo, __global const fl
     out[i] = (zp > 0.0f) ? v : 0.0f;
 }
 
-// Every k-th pixel of every k-th row of a ch-channel float image (quality="auto"'s
-// small copy of the G-buffer).
-__kernel void ssao_decimate(__global const float* restrict src, int ch, int sw, int w, int h, int k,
-                            __global float* restrict dst) {
+// Every k-th pixel of every k-th row of a ch-channel float image, from element src_off
+// of src (rows sw wide) to element dst_off of dst: the depth levels (level L = every
+// 2^L-th pixel of level 0, all levels in one buffer, so src and dst may be the same
+// buffer at disjoint offsets) and quality="auto"'s small copy of the G-buffer.
+__kernel void ssao_decimate(__global const float* src, int src_off, int ch, int sw, int w, int h,
+                            int k, __global float* dst, int dst_off) {
     int x = get_global_id(0), y = get_global_id(1);
     if (x >= w || y >= h) return;
-    int s = (y * k * sw + x * k) * ch, d = (y * w + x) * ch;
+    int s = src_off + (y * k * sw + x * k) * ch, d = dst_off + (y * w + x) * ch;
     for (int c = 0; c < ch; c++) dst[d + c] = src[s + c];
 }
 

@@ -431,16 +431,17 @@ def _prep(dev: Device, pos: DeviceImage, depth: DeviceImage | None, back: Device
     levels = depth_levels(w, h, max_offset_px)
     total = levels[-1][0] + levels[-1][1] * levels[-1][2]
     k = dev.kernel("ssao.cl", "ssao_prep")
-    km = dev.kernel("ssao.cl", "ssao_mip")
+    kd = dev.kernel("ssao.cl", "ssao_decimate")
 
     def one(src: DeviceImage, dep: DeviceImage | None, label: str) -> DeviceImage:
         z = DeviceImage.empty((1, total), np.float32, dev)
         dev.launch(k, (w, h), LOCAL, src.buffer, (dep or src).buffer, np.int32(dep is not None),
                    np.int32(src.channels), np.int32(sw), np.int32(sh), np.int32(w), np.int32(h),
                    np.int32(step), np.float32(far), xf, z.buffer, label=label)
-        for (so, sw_, _), (do, dw, dh) in zip(levels, levels[1:]):
-            dev.launch(km, (dw, dh), LOCAL, z.buffer, np.int32(so), np.int32(sw_), np.int32(do),
-                       np.int32(dw), np.int32(dh), label=label)
+        for lv, (off, lw, lh) in enumerate(levels[1:], 1):  # every 2^L-th pixel of level 0
+            dev.launch(kd, (lw, lh), LOCAL, z.buffer, np.int32(0), np.int32(1), np.int32(w),
+                       np.int32(lw), np.int32(lh), np.int32(2 ** lv), z.buffer, np.int32(off),
+                       label=label)
         return z
 
     # the back faces have no depth channel: their own transformed z
@@ -869,9 +870,9 @@ def _decimate(img, k: int):
     h, w = -(-img.height // k), -(-img.width // k)
     out = DeviceImage.empty((h, w) if img.channels == 1 else (h, w, img.channels), np.float32, img.device)
     dev = img.device
-    dev.launch(dev.kernel("ssao.cl", "ssao_decimate"), (w, h), LOCAL, img.buffer,
+    dev.launch(dev.kernel("ssao.cl", "ssao_decimate"), (w, h), LOCAL, img.buffer, np.int32(0),
                np.int32(img.channels), np.int32(img.width), np.int32(w), np.int32(h), np.int32(k),
-               out.buffer, label="ssao_auto")
+               out.buffer, np.int32(0), label="ssao_auto")
     return out
 
 

@@ -69,9 +69,6 @@ def occlusion(z, n, back_z, cam: Camera, radius: float, samples: int, intensity:
     rady = np.minimum(f32(radius) * f32(cam.fy) * zinv, f32(max_px))
     ifx, ify = f32(1) / f32(cam.fx), f32(1) / f32(cam.fy)
     p = np.stack([z * (((xs + f32(0.5)) - f32(cam.cx)) * ifx), z * (((ys + f32(0.5)) - f32(cam.cy)) * ify), z], -1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        pli = f32(1) / np.sqrt(p[..., 0] * p[..., 0] + p[..., 1] * p[..., 1] + p[..., 2] * p[..., 2])
-    V = (-p * pli[..., None]).astype(np.float32)  # view vector, towards the eye (SLICE)
     rnd = random_texture(seed)[ys & 63, xs & 63]
     dirs, turn = base_directions(top)
     radii = _fx.sample_radii(radius_power)
@@ -113,7 +110,11 @@ def occlusion(z, n, back_z, cam: Camera, radius: float, samples: int, intensity:
             t = num * win / (ln + l2 * sc)
         return np.where(inside & (qz > 0) & (num > 0) & (l2 < f32(range2)), t, f32(0)).astype(np.float32)
 
-    nv = np.maximum(n[..., 0] * V[..., 0] + n[..., 1] * V[..., 1] + n[..., 2] * V[..., 2], f32(0))
+    if slice_:  # the view vector, towards the eye, and n.V (SLICE)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            pli = f32(1) / np.sqrt(p[..., 0] * p[..., 0] + p[..., 1] * p[..., 1] + p[..., 2] * p[..., 2])
+        V = (-p * pli[..., None]).astype(np.float32)
+        nv = np.maximum(n[..., 0] * V[..., 0] + n[..., 1] * V[..., 1] + n[..., 2] * V[..., 2], f32(0))
 
     def slice_cos(zb, ox, oy, a, na, irq2, low, e0, e1, ev, on):
         inside, qz, d0, d1, dz = sample_point(zb, ox, oy)
