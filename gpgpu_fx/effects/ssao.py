@@ -613,8 +613,8 @@ def ssao(
         and ``bias`` unused). Held-out error at 16 samples (SLICE_CALIBRATION): pooled
         RMSE 0.038 / correlation 0.956 against 0.052 / 0.919, Blender correlation with
         Cycles AO 0.934 against 0.894; the box scene misses the bar with it too (0.053 /
-        0.896). ssao_main costs about 1.4x the article's (1920x1080, 16 samples, PoCL,
-        2 cores: 26.5 against 18.5 ms per megapixel). Not the default: ``scale`` and
+        0.896). ssao_main costs 1.4-1.7x the article's (1920x1080, 16 samples, PoCL,
+        2 cores: 26.5-46 against 18.5-32 ms per megapixel across runs). Not the default: ``scale`` and
         ``bias``, the article's own parameters, have no role in it.
     mips
         A pixel whose outermost sample offset r is at least 64 pixels reads a decimated
