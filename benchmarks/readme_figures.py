@@ -75,9 +75,9 @@ def main(out: Path) -> dict:
         facts["blender_ssao_rmse"] = round(rmse(ao[valid], cycles[valid]), 3)
         facts["blender_ssao_blur2_corr"] = round(correlation(ao_blur[valid], cycles[valid]), 3)
         facts["blender_ssao_blur2_rmse"] = round(rmse(ao_blur[valid], cycles[valid]), 3)
-        ao_slice = gpgpu_fx.ssao(p, n, depth=z, radius=radius, estimator="slice")
-        facts["blender_ssao_slice_corr"] = round(correlation(ao_slice[valid], cycles[valid]), 3)
-        facts["blender_ssao_slice_rmse"] = round(rmse(ao_slice[valid], cycles[valid]), 3)
+        ao_art = gpgpu_fx.ssao(p, n, depth=z, radius=radius, estimator="article")
+        facts["blender_ssao_article_corr"] = round(correlation(ao_art[valid], cycles[valid]), 3)
+        facts["blender_ssao_article_rmse"] = round(rmse(ao_art[valid], cycles[valid]), 3)
         to8 = lambda a: ((1 - np.clip(a, 0, 1)) * 255 + 0.5).astype(np.uint8)  # noqa: E731
         beauty = display(np.asarray(gpgpu_fx.read_image(gb, "ViewLayer.Combined"))[..., :3])
         gpgpu_fx.write_image(out / "blender_ao.jpg", side_by_side(beauty, to8(ao_blur), to8(cycles)))

@@ -22,8 +22,8 @@ from gpgpu_fx.timing import time_interleaved
 VARIANTS = {
     "16 samples (default)": {},
     "16, full-res depth only (mips=False)": dict(mips=False),
-    "16 slice estimator": dict(estimator="slice"),
-    "16 slice, full-res depth only": dict(estimator="slice", mips=False),
+    "16 article's sum": dict(estimator="article"),
+    "16 article's sum, full-res depth only": dict(estimator="article", mips=False),
     "16 + blur 2": dict(blur=2),
     "16 + back faces": dict(back=True),
     "16 half-res": dict(half_res=True),

@@ -426,8 +426,9 @@ S_INLINE float ao_term(__global const float* restrict zb, int px, int py, float 
 // is, in cos h = c, 0.5 (nv (1 - c^2) + ls F(c)), nv = n.V, ls = L sin n and
 // F(c) = acos c - c sqrt(1 - c^2) (no angle needed). Occlusion = 1 - the sum of the arcs
 // over the sum of the open arcs (c at the tangent line): with few slices the open sum of
-// a tilted normal is not exactly 1, and a plane must stay open. The article's intensity,
-// contrast, radius and the windows keep their meaning; scale and bias are unused.
+// a tilted normal is not exactly 1, and a plane must stay open. The article's parameters
+// keep their roles: bias, the elevation sine a sample needs to occlude; scale, its
+// 1 / (1 + d scale) attenuation (of the horizon's rise, see slice_cos); intensity.
 // F in arithmetic: (1 - |c|)^1.5 times a cubic least-squares fit (|error| < 5e-5;
 // F(-c) = pi - F(c)); acos is a scalar library call on PoCL.
 S_INLINE float s_arcf(float c) {
@@ -450,7 +451,7 @@ S_INLINE float slice_cos(__global const float* restrict zb, int px, int py, floa
                          float p2, float n0, float n1, float n2, float v0, float v1, float v2,
                          float a0, float a1, float a2, float na, float nv, float irq2, float low,
                          float e0, float e1, float ev, float on,
-                         float range2, float fa, float fb,
+                         float bias, float sc, float range2, float fa, float fb,
                          int off, int lw, int lh, float ls, float li) {
     SAMPLE_POINT
     float l2 = d0 * d0 + d1 * d1 + dz * dz;
@@ -458,14 +459,18 @@ S_INLINE float slice_cos(__global const float* restrict zb, int px, int py, floa
     float k = da * irq2;
     float m2 = l2 - k * (da - 2.0f * dn * na);
     float dv = d0 * v0 + d1 * v1 + dz * v2 + nv * na * k;  // d''.V
-    float c = dv / gfx_sqrt(m2);
+    float sm = gfx_sqrt(m2);
     // d''.o, o = e - (e.V) V the side's direction: t.o = -(n.a)(n.o), n.o = on
     float side = d0 * e0 + d1 * e1 - ev * (dv - nv * na * k) + k * na * on;
     float win = S_FMIN(S_FMAX(fa - l2 * fb, 0.0f), 1.0f);
     // a sample rounded far out of the plane or past V (sub-pixel radii) says nothing
-    // about this side
-    int ok = inside && qz > 0.0f && m2 > 0.25f * l2 && side > 0.0f && l2 < range2;
-    return ok ? low + (c - low) * win : low;
+    // about this side; nor one within the article's bias of the tangent plane (n.d'' =
+    // n.d: the sine of its elevation is dn / sm, the article's n.v)
+    int ok = inside && qz > 0.0f && m2 > 0.25f * l2 && side > 0.0f && l2 < range2
+             && dn > bias * sm;
+    // the cosine c = dv / sm, raised above `low` by the window times the article's
+    // 1 / (1 + d scale), d = sm (one division for both)
+    return ok ? low + (dv - low * sm) * win / (sm + m2 * sc) : low;
 }
 
 // One side of a slice: pixel offsets (ox, oy) of the full radius, its radii k1, k2 (and
@@ -476,7 +481,7 @@ S_INLINE float slice_cos(__global const float* restrict zb, int px, int py, floa
 // Measured at 1920x1080, 16 samples (PoCL, 2 cores): ssao_main ~1.5x the article's.
 #define SLICE_COS(buf, k) slice_cos(buf, x, y, sox * (k), soy * (k), ifx, ify, cx, cy,     \
                                     p2, n0, n1, n2, v0, v1, v2, sa0, sa1, sa2, sna, nv, srq * srq, \
-                                    -ssn, se0, se1, sev, son, range2, fa, fb, lo, lw, lh, ls, li)
+                                    -ssn, se0, se1, sev, son, bias, sc, range2, fa, fb, lo, lw, lh, ls, li)
 #define SIDE(ox, oy, k1, k2, kb1, kb2) {                                                  \
         float sox = (ox), soy = (oy);                                                     \
         float se0 = sox * ifx, se1 = soy * ify;                                           \

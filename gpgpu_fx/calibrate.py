@@ -15,9 +15,9 @@ the tests' accuracy bar reads, so the recorded error is not the fit's own.
 
 ``python -m gpgpu_fx.calibrate`` prints the fit at 16 samples and its error on both sets;
 ``--samples 4 8 12 16 20 24 28 32`` (and ``--samples 16 --back``) fits every count: the
-PARAMS table committed in :mod:`gpgpu_fx.effects.ssao`; ``--evaluate`` prints the current
-defaults' error only. ``--estimator slice`` fits (or evaluates) SLICE_PARAMS, the
-estimator="slice" sets; ``--extra radius_power`` adds that parameter to the fit;
+SLICE_PARAMS table committed in :mod:`gpgpu_fx.effects.ssao` (the default estimator's);
+``--estimator article`` fits (or evaluates) PARAMS, the article's sum; ``--evaluate``
+prints the current defaults' error only; ``--extra radius_power`` adds that parameter to the fit;
 ``--loss bar`` weighs the worst scene's RMSE and (1 - correlation) alike (the bar is per
 scene).
 """
@@ -93,17 +93,15 @@ _START = dict(radius_power=1.0)
 
 def fit(samples: int = 16, data=None, start: dict | None = None, maxiter: int = 400,
         back: bool = False, extra: tuple[str, ...] = (), loss_kind: str = "pooled",
-        fixed: dict | None = None, estimator: str = "article") -> dict:
+        fixed: dict | None = None, estimator: str = fx.DEFAULT_ESTIMATOR) -> dict:
     """Nelder-Mead fit of NAMES (plus ``extra`` of EXTRA) for one sample count (``back``:
     with the back-face buffer), started from ``start`` (default: the current calibrated
-    set); ``fixed``: parameters held at a value. ``estimator="slice"`` fits SLICE_PARAMS
-    (scale and bias, unused there, held at 0)."""
+    set); ``fixed``: parameters held at a value. ``estimator``: "slice" (the default)
+    fits SLICE_PARAMS, "article" PARAMS."""
     from scipy.optimize import minimize
 
     data = data or dataset()
-    fixed = dict(fixed or {})
-    if estimator == "slice":
-        fixed = dict(dict(scale=0.0, bias=0.0), **fixed, estimator="slice")
+    fixed = dict(fixed or {}, estimator=estimator)
     names = tuple(k for k in NAMES + tuple(extra) if k not in fixed)
     s0 = dict(fx.calibrated(samples, back, estimator), **(start or {}))
     x0 = np.array([s0.get(k, _START.get(k, 0.0)) for k in names], float)
@@ -123,9 +121,9 @@ def fit(samples: int = 16, data=None, start: dict | None = None, maxiter: int = 
                    options=dict(maxiter=maxiter, xatol=1e-3, fatol=1e-7))
     params = dict({k: round(float(v), 4) for k, v in zip(names, res.x)}, **fixed)
     params.pop("estimator", None)
-    ev = dict(estimator=estimator) if estimator != "article" else {}
-    return dict(params=params, fit=evaluate(dict(params, **ev), samples, data, back),
-                holdout=evaluate(dict(params, **ev), samples, holdout(), back),
+    ev = dict(params, estimator=estimator)
+    return dict(params=params, fit=evaluate(ev, samples, data, back),
+                holdout=evaluate(ev, samples, holdout(), back),
                 evaluations=int(res.nfev))
 
 
@@ -146,12 +144,13 @@ def main(argv: list[str] | None = None) -> int:
                     help="also fit these parameters (default: none)")
     ap.add_argument("--loss", choices=("pooled", "bar"), default="pooled",
                     help="objective (see _loss; default pooled)")
-    ap.add_argument("--estimator", choices=("article", "slice"), default="article",
-                    help="occlusion estimator to fit (PARAMS / SLICE_PARAMS; default article)")
+    ap.add_argument("--estimator", choices=("article", "slice"), default=fx.DEFAULT_ESTIMATOR,
+                    help="occlusion estimator to fit (SLICE_PARAMS / PARAMS; default "
+                         f"{fx.DEFAULT_ESTIMATOR})")
     ap.add_argument("--evaluate", action="store_true",
                     help="only print the current defaults' error (no fit)")
     a = ap.parse_args(argv)
-    est = {} if a.estimator == "article" else dict(estimator=a.estimator)
+    est = dict(estimator=a.estimator)
     for s in a.samples:
         cur = dict(fit=_short(evaluate(est, s, back=a.back)),
                    holdout=_short(evaluate(est, s, holdout(), a.back)))

@@ -253,7 +253,13 @@ def test_sample_ssao_pipeline_synthetic(gframe, tmp_path):
     assert img.meta.channels == ["R", "G", "B", "A", "AO"]
     np.testing.assert_array_equal(img[..., :4], aa)
     np.testing.assert_array_equal(img[..., 4], ao)
-    assert 0 < ao.mean() < 1 and ao.max() > 0.1  # the sphere occludes the wall
+    # the sphere occludes the wall around it (measured 0.05 within 4 px of its outline;
+    # ray-traced AO peaks at 0.21 there) and nothing occludes the wall far from it
+    from scipy.ndimage import distance_transform_edt
+
+    dist = distance_transform_edt(g[..., 6] > 7.2)
+    assert ao[(dist >= 1) & (dist < 4)].mean() > 0.03
+    assert ao[dist >= 40].max() < 1e-6
 
 
 def test_sample_ssao_pipeline_blender(blender_gbuffer, tmp_path):

@@ -121,6 +121,7 @@ def test_same_seed_bit_identical(scenes):
     dict(samples=20, radius_power=1.5, back=True, falloff=0.2),
     dict(estimator="slice"), dict(estimator="slice", samples=12, lod=True, back=True),
     dict(estimator="slice", half_res=True, pattern="tangent", samples=28, world=True),
+    dict(estimator="slice", scale=0.5, bias=0.1), dict(estimator="article"),
 ])
 def test_kernel_matches_numpy_reference(opts, scenes):
     sc = scenes["box"]
@@ -152,6 +153,20 @@ def test_odd_size_half_res_matches_reference():
         rk["blur_radius"] = rk.pop("blur", 0)
         assert got.shape == (77, 101)
         assert np.abs(got - ref.ssao(sc.position, sc.normal, **rk)).max() < 1e-5
+
+
+@pytest.mark.parametrize("estimator", ["slice", "article"])
+def test_bias_and_scale_only_lessen_occlusion(estimator, scenes):
+    """The article's bias (samples within it of the tangent plane do not occlude) and
+    scale (weight 1 / (1 + d scale)) act in both estimators, and only ever take occlusion
+    away (contrast 0 keeps the output linear in each sample's weight)."""
+    sc = scenes["box"]
+    base = dict(radius=1.0, estimator=estimator, contrast=0.0)
+    a0 = fx.ssao(sc.position, sc.normal, **base, scale=0.0, bias=0.0)
+    for kw in (dict(scale=0.0, bias=0.5), dict(scale=1.0, bias=0.0)):
+        a1 = fx.ssao(sc.position, sc.normal, **base, **kw)
+        assert (a1 <= a0 + 1e-6).all()
+        assert a1[sc.valid].mean() < 0.95 * a0[sc.valid].mean()
 
 
 def test_depth_levels_layout():
@@ -327,23 +342,39 @@ def holdout_data():
     return calibrate.holdout()
 
 
-def test_calibrated_defaults_reach_their_recorded_error(calib_data, holdout_data):
+@pytest.mark.parametrize("estimator", ["slice", "article"])
+def test_calibrated_defaults_reach_their_recorded_error(estimator, calib_data, holdout_data):
     from gpgpu_fx import calibrate
 
+    rec = fx.SLICE_CALIBRATION if estimator == "slice" else fx.CALIBRATION
     for data, key in ((calib_data, ""), (holdout_data, "holdout_")):
-        e = calibrate.evaluate({}, 16, data)
-        for k, v in fx.CALIBRATION[key + "rmse"].items():
+        e = calibrate.evaluate(dict(estimator=estimator), 16, data)
+        for k, v in rec[key + "rmse"].items():
             assert e[k]["rmse"] == pytest.approx(v, abs=2e-3)
-        for k, v in fx.CALIBRATION[key + "correlation"].items():
+        for k, v in rec[key + "correlation"].items():
             assert e[k]["correlation"] == pytest.approx(v, abs=2e-3)
 
 
-def test_error_falls_with_samples(holdout_data):
+def test_default_estimator_is_the_slice_integral(holdout_data):
+    """The default is the more accurate estimator: pooled held-out RMSE more than 0.01
+    under the article's sum."""
+    from gpgpu_fx import calibrate
+
+    assert fx.DEFAULT_ESTIMATOR == "slice"
+    np.testing.assert_array_equal(*(calibrate.evaluate(kw, 16, holdout_data)["all"]["rmse"]
+                                    for kw in ({}, dict(estimator="slice"))))
+    art = calibrate.evaluate(dict(estimator="article"), 16, holdout_data)["all"]["rmse"]
+    assert calibrate.evaluate({}, 16, holdout_data)["all"]["rmse"] < art - 0.01
+
+
+@pytest.mark.parametrize("estimator", ["slice", "article"])
+def test_error_falls_with_samples(estimator, holdout_data):
     """On the held-out set: 8 -> 16 -> 24 -> 32 (24 was worse than 16 with the fixed
     45-degree partner set and one parameter set for all counts)."""
     from gpgpu_fx import calibrate
 
-    errs = [calibrate.evaluate({}, s, holdout_data)["all"]["rmse"] for s in (8, 16, 24, 32)]
+    errs = [calibrate.evaluate(dict(estimator=estimator), s, holdout_data)["all"]["rmse"]
+            for s in (8, 16, 24, 32)]
     assert errs[0] > errs[1] > errs[2] > errs[3]
 
 
@@ -365,46 +396,51 @@ def test_sample_directions_balanced_for_every_count(iterations):
         assert turn == pytest.approx(np.pi / 4)
 
 
-@pytest.mark.xfail(strict=True, reason="bar not reached (held-out set, 16 samples): corner RMSE "
-                   "0.062 (correlation 0.951 meets it), box RMSE 0.062 / correlation 0.900 "
-                   "(halos; the crease response is wider and shallower than the truth); "
-                   "sphere 0.030/0.969 and wall 0.048/0.963 meet it; see CALIBRATION. The opt-in "
-                   "estimator='slice' meets it on corner too, not on box (test below)")
 def test_accuracy_bar_on_analytic_scenes(holdout_data):
+    """The bar (RMSE <= 0.05, correlation >= 0.95) with the defaults at 16 samples on the
+    held-out set: met on sphere, wall and corner (box: below)."""
     from gpgpu_fx import calibrate
 
     e = calibrate.evaluate({}, 16, holdout_data)
-    for k in ("sphere", "wall", "corner", "box"):
-        assert e[k]["rmse"] <= 0.05 and e[k]["correlation"] >= 0.95
-
-
-def test_slice_estimator_reaches_its_recorded_error(holdout_data):
-    """estimator="slice" (GTAO's slice integral over the same samples) on the held-out
-    set: its recorded error (SLICE_CALIBRATION), the bar met for sphere, wall and corner,
-    the error falling with the sample count."""
-    from gpgpu_fx import calibrate
-
-    e = calibrate.evaluate(dict(estimator="slice"), 16, holdout_data)
-    for k, v in fx.SLICE_CALIBRATION["holdout_rmse"].items():
-        assert e[k]["rmse"] == pytest.approx(v, abs=2e-3)
-    for k, v in fx.SLICE_CALIBRATION["holdout_correlation"].items():
-        assert e[k]["correlation"] == pytest.approx(v, abs=2e-3)
     for k in ("sphere", "wall", "corner"):
         assert e[k]["rmse"] <= 0.05 and e[k]["correlation"] >= 0.95
-    assert e["all"]["rmse"] < fx.CALIBRATION["holdout_rmse"]["all"] - 0.01
-    errs = [calibrate.evaluate(dict(estimator="slice"), s, holdout_data)["all"]["rmse"]
-            for s in (8, 16, 24, 32)]
-    assert errs[0] > errs[1] > errs[2] > errs[3]
 
 
-@pytest.mark.xfail(strict=True, reason="box (held-out, 16 samples) misses the bar with the slice "
-                   "estimator too: see SLICE_CALIBRATION (halos around the boxes, the wall/floor "
-                   "crease behind them under-occluded)")
-def test_slice_estimator_bar_on_box(holdout_data):
+@pytest.mark.xfail(strict=True, reason="box misses the bar (held-out, 16 samples, defaults: "
+                   "0.053 / 0.896, SLICE_CALIBRATION); the screen does not hold it: ray "
+                   "marching the G-buffer itself with 256 rays per pixel reaches 0.041 / 0.937 "
+                   "at best, 0.040 / 0.943 with the back faces (benchmarks/ssao_ceiling.py; "
+                   "test_screen_ceiling_below_the_box_bar)")
+def test_accuracy_bar_on_box(holdout_data):
     from gpgpu_fx import calibrate
 
-    e = calibrate.evaluate(dict(estimator="slice"), 16, holdout_data)["box"]
+    e = calibrate.evaluate({}, 16, holdout_data)["box"]
     assert e["rmse"] <= 0.05 and e["correlation"] >= 0.95
+
+
+def _ceiling():
+    import importlib.util
+
+    path = Path(__file__).resolve().parents[1] / "benchmarks" / "ssao_ceiling.py"
+    spec = importlib.util.spec_from_file_location("ssao_ceiling", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_screen_ceiling_below_the_box_bar(holdout_data):
+    """The ceiling benchmark's screen-space ray marcher: no occlusion on a flat plane at a
+    grazing and a steep tilt (no self-occlusion: the exact tangent-plane depth); on the
+    box, even with the back faces (exact thickness), correlation stays under the 0.95 bar
+    at 64 rays (0.937 at 256 in the benchmark): what the box hides is not on the screen."""
+    mod = _ceiling()
+    for tilt in (12.0, 60.0):
+        sc = g.flat_plane(64, 48, tilt)
+        assert mod.screen_traced_ao(sc, np.inf, rays=16, steps=8).max() == 0.0
+    sc, truth = next(d for d in holdout_data if d[0].name == "box")
+    ao = mod.screen_traced_ao(sc, 0.0, rays=64, steps=12, back=True)
+    assert rmse(ao, truth, sc.valid) < 0.05  # it does see the visible occluders
+    assert correlation(ao, truth, sc.valid) < 0.95
 
 
 def _blender():
@@ -421,37 +457,26 @@ def _blender():
 
 
 def test_blender_correlation_with_cycles_ao():
+    """The bar: correlation >= 0.9 with Cycles' AO at the defaults (measured 0.934, RMSE
+    0.061)."""
     P, N, z, cy = _blender()
     ao = fx.ssao(P, N, depth=z, radius=1.0)  # the JSON's ao_distance is 1.0
     m = (z > 0) & (z < 1e9)
-    # measured 0.894 / RMSE 0.077; guards against regressions (the 0.9 bar: xfail below)
-    assert correlation(ao, cy, m) > 0.888
-    assert rmse(ao, cy, m) < 0.08
-    # the depth-aware blur removes the 16-sample noise: measured 0.908 / 0.072 (blur=1),
-    # 0.910 / 0.071 (blur=2)
-    for b in (1, 2):
-        ab = fx.ssao(P, N, depth=z, radius=1.0, blur=b)
-        assert correlation(ab, cy, m) >= 0.9
-
-
-@pytest.mark.xfail(strict=True, reason="bar not reached at the defaults (16 samples, blur=0): "
-                   "correlation 0.894 with Cycles AO (16-sample noise, halo residue); met with "
-                   "blur=1 (0.908), blur=2 (0.910) or 24 samples (0.900), which the API's "
-                   "defaults (samples=16, blur=0) leave off; the opt-in estimator='slice' "
-                   "reaches 0.934 (test above)")
-def test_blender_correlation_bar():
-    P, N, z, cy = _blender()
-    ao = fx.ssao(P, N, depth=z, radius=1.0)
-    m = (z > 0) & (z < 1e9)
-    assert correlation(ao, cy, m) >= 0.9
-
-
-def test_blender_slice_estimator_meets_the_bar():
-    P, N, z, cy = _blender()
-    ao = fx.ssao(P, N, depth=z, radius=1.0, estimator="slice")
-    m = (z > 0) & (z < 1e9)
     assert correlation(ao, cy, m) >= 0.9
     assert rmse(ao, cy, m) < 0.07
+
+
+def test_blender_article_estimator():
+    """The article's sum: 0.894 / RMSE 0.077 at 16 samples (under the bar), 0.908 with
+    blur=1 and 0.910 with blur=2, which remove its 16-sample noise."""
+    P, N, z, cy = _blender()
+    m = (z > 0) & (z < 1e9)
+    ao = fx.ssao(P, N, depth=z, radius=1.0, estimator="article")
+    assert 0.888 < correlation(ao, cy, m) < 0.9
+    assert rmse(ao, cy, m) < 0.08
+    for b in (1, 2):
+        ab = fx.ssao(P, N, depth=z, radius=1.0, blur=b, estimator="article")
+        assert correlation(ab, cy, m) >= 0.9
 
 
 # -- helpers ------------------------------------------------------------------------------

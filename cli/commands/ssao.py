@@ -17,7 +17,7 @@ EPILOG = """examples:
   gpgpu-fx ssao beachball.exr -o ao.exr --fov 40             # depth only: P, N derived
   gpgpu-fx ssao shared_gbuffer.exr -o lit.exr --composite     # colour x (1 - AO)
   gpgpu-fx ssao shared_gbuffer.exr -o copy.exr --add-channel  # AO added to a copy
-  gpgpu-fx ssao shared_gbuffer.exr -o ao.exr --estimator slice  # GTAO-style, more accurate
+  gpgpu-fx ssao shared_gbuffer.exr -o ao.exr --estimator article  # Mendez's sum, faster
 
 Channels are detected (Blender ViewLayer.Position/Normal/Depth, P/N/Z, position/normal/
 depth); flags override. With a depth channel, P/N are taken as world-space (the
@@ -28,8 +28,9 @@ looking down +z, y down). AO out: 0 = open, 1 = fully occluded."""
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("ssao", help="screen-space ambient occlusion of a G-buffer EXR",
                        description="Ambient occlusion from position/normal (or depth) channels, "
-                       "after Mendez, 'A Simple and Practical Approach to SSAO', calibrated "
-                       "against ray-traced AO with ray length --radius.",
+                       "with the sample pattern of Mendez, 'A Simple and Practical Approach to "
+                       "SSAO', read as GTAO horizon slices (Jimenez et al. 2016) or summed as the "
+                       "article does; calibrated against ray-traced AO with ray length --radius.",
                        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("input", metavar="GBUFFER", help="G-buffer image (multi-part EXR is fine)")
     add_output(p, help="output image: AO as one channel, the composite with --composite, or "
@@ -48,9 +49,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--blur", type=int, default=0, metavar="PX",
                    help="depth-aware bilateral blur radius in pixels (default 0 = none)")
     p.add_argument("--half-res", action="store_true", help="compute at half resolution, upsample")
-    p.add_argument("--estimator", choices=["article", "slice"], default="article",
-                   help="article: Mendez's per-sample sum (default); slice: the same samples "
-                   "integrated as GTAO horizon slices, closer to ray-traced AO, ~1.4x the time")
+    p.add_argument("--estimator", choices=["slice", "article"], default="slice",
+                   help="slice: the article's samples integrated as GTAO horizon slices (default, "
+                   "closer to ray-traced AO); article: Mendez's per-sample sum, ~0.7x the time")
     p.add_argument("--quality", choices=["auto"], default=None,
                    help="auto: cheapest setting within --error-budget (overrides samples/blur/half-res)")
     p.add_argument("--error-budget", type=float, default=0.03, help="RMSE budget of --quality auto (0.03)")

@@ -34,8 +34,8 @@ def _settings(quick: bool) -> list[tuple[str, dict]]:
     s += [("16 + back faces", dict(samples=16, back=True)),
           ("16 + blur 2", dict(samples=16, blur=2)),
           ("16, full-res depth only", dict(samples=16, mips=False)),
-          ("16 slice estimator", dict(samples=16, estimator="slice")),
-          ("8 slice estimator", dict(samples=8, estimator="slice")),
+          ("16 article's sum", dict(samples=16, estimator="article")),
+          ("8 article's sum", dict(samples=8, estimator="article")),
           ("16 + LOD", dict(samples=16, lod=True)),
           ("16 half-res", dict(samples=16, half_res=True)),
           ("32 half-res + blur 2", dict(samples=32, half_res=True, blur=2))]
@@ -97,7 +97,7 @@ def bench_ssao(ctx: BenchContext) -> list[BenchRecord]:
     # baseline: the numpy reference on a crop, scaled to the frame
     crop = (slice(0, min(h, 270)), slice(0, min(w, 480)))
     cp, cn = np.ascontiguousarray(big.position[crop]), np.ascontiguousarray(big.normal[crop])
-    ms, _ = time_host(lambda: ref.ssao(cp, cn, radius=RADIUS), repeat=1, warmup=0)
+    ms, _ = time_host(lambda: ref.ssao(cp, cn, radius=RADIUS), repeat=1, warmup=0)  # the default estimator
     err, cor = _accuracy(data, {})
     rows.append(BenchRecord("ssao", "numpy reference 16", None, ms * (w * h) / cp[..., 0].size, err,
                             "RMSE vs ray-traced AO", baseline=True, extra=dict(scaled_from=list(cp.shape[:2]))))
@@ -203,7 +203,8 @@ def _blender_note(ctx: BenchContext) -> None:
     m = (z > 0) & (z < 1e9)
     parts = []
     for name, kw in (("16", {}), ("32", dict(samples=32)), ("16+blur2", dict(blur=2)),
-                     ("16 slice", dict(estimator="slice"))):
+                     ("16 article's sum", dict(estimator="article")),
+                     ("16 article's sum + blur2", dict(estimator="article", blur=2))):
         ao = fx.ssao(P, N, depth=z, radius=1.0, **kw)
         parts.append(f"{name}: corr {correlation(ao, cy, m):.3f} RMSE {rmse(ao, cy, m):.3f}")
     ctx.notes.append("ssao vs Cycles AO (shared_gbuffer.exr, noise floor ~0.013 RMS): " + "; ".join(parts))

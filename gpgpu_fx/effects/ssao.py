@@ -6,13 +6,16 @@ the helpers a depth-only file needs (:func:`position_from_depth`,
 
 View space follows the article: camera at the origin looking down +z, x right, y down
 (row index), depth = +z. Occlusion out: float32 H x W, 0 = open, 1 = fully occluded.
-The defaults of ``intensity``, ``scale``, ``bias`` and of the refinements (radius
-multiplier, occluder-distance window, final contrast) are fitted per sample count by
-:mod:`gpgpu_fx.calibrate` against ray-traced AO with ray length ``radius`` (PARAMS).
-Refinements to the article, each off by a parameter: sample directions evenly spaced
-for every count, the distance window, the contrast curve, the camera fitted on the
-device (no host round trip for DeviceImage input), and ``estimator="slice"``: the same
-samples integrated as GTAO's horizon slices (more accurate, slower; see :func:`ssao`).
+The article's sample pattern is read by one of two estimators: ``"slice"`` (the
+default) takes each pattern direction's samples as the horizon of a slice through the
+view vector and integrates the visible arc in closed form (GTAO's, Jimenez et al. 2016);
+``"article"`` sums the article's per-sample term. The defaults of ``intensity``,
+``scale``, ``bias`` and of the refinements (radius multiplier, occluder-distance window,
+final contrast) are fitted per sample count and estimator by :mod:`gpgpu_fx.calibrate`
+against ray-traced AO with ray length ``radius`` (SLICE_PARAMS, PARAMS). Refinements to
+the article, each off by a parameter: sample directions evenly spaced for every count,
+the distance window, the contrast curve, depth levels for far samples, the camera
+fitted on the device (no host round trip for DeviceImage input), and the estimator.
 """
 
 from __future__ import annotations
@@ -28,9 +31,9 @@ from ..image import DeviceImage, EffectIO, as_numpy
 from ..registry import register
 from ..runtime import Device
 
-# Calibrated parameter sets per (samples, back faces), fitted by `python -m
-# gpgpu_fx.calibrate --samples 4 8 12 16 20 24 28 32` (and `--samples 16 --back`) on the
-# analytic scenes (sphere, wall, corner, boxes before a wall) at 192x144 against 256-ray
+# Calibrated parameter sets of estimator="article" per (samples, back faces), fitted by
+# `python -m gpgpu_fx.calibrate --estimator article --samples 4 8 12 16 20 24 28 32` (and
+# `--samples 16 --back`) on the analytic scenes (sphere, wall, corner, boxes before a wall) at 192x144 against 256-ray
 # AO with ray length = radius; the error quoted (pooled RMSE / correlation) is on the
 # held-out rendering (160x120, other ray seed). Counts without an entry take the
 # nearest. falloff: where the occluder-distance window starts falling, as a fraction
@@ -55,8 +58,8 @@ PARAMS: dict[tuple[int, bool], dict[str, float]] = {
     (16, True): dict(intensity=4.5452, scale=0.3241, bias=0.0107, radius_mult=0.9271,
                      cutoff=1.366, falloff=0.5722, contrast=0.6635),  # 0.0562 / 0.905
 }
-# The 16-sample record (tests check it on the fitted set and the bar on the held-out one).
-# Before (the article's term, fixed 45-degree partners, a hard cutoff, one set for every
+# Its 16-sample record (tests check it on the fitted set and on the held-out one). Before
+# (the article's term, fixed 45-degree partners, a hard cutoff, one set for every
 # count): sphere 0.033/0.963, wall 0.051/0.957, corner 0.064/0.945, box 0.064/0.895,
 # pooled 0.055/0.912; 24 samples were worse than 16.
 CALIBRATION = {
@@ -69,14 +72,12 @@ CALIBRATION = {
     "holdout_correlation": {"sphere": 0.9694, "wall": 0.9633, "corner": 0.951, "box": 0.9,
                             "all": 0.919},
 }
-_P16 = PARAMS[(16, False)]
-INTENSITY, SCALE, BIAS = _P16["intensity"], _P16["scale"], _P16["bias"]
-RADIUS_MULT, CUTOFF = _P16["radius_mult"], _P16["cutoff"]
 
 
-# The same for estimator="slice" (GTAO's slice integral over the same samples, see
-# ssao()), fitted by `python -m gpgpu_fx.calibrate --estimator slice --samples 4 8 12 16
-# 20 24 28 32` (and `--samples 16 --back`); scale and bias are unused there (0).
+# The same for estimator="slice", the default (GTAO's slice integral over the same
+# samples, see ssao()), fitted by `python -m gpgpu_fx.calibrate --samples 4 8 12 16 20 24
+# 28 32` (and `--samples 16 --back`). scale and bias stay at 0: refits started off zero
+# (0.05, 0.005) end where they start with the held-out error unchanged to 1e-4.
 SLICE_PARAMS: dict[tuple[int, bool], dict[str, float]] = {
     (4, False): dict(intensity=0.5639, scale=0.0, bias=0.0, radius_mult=0.9439, cutoff=2.256,
                      falloff=0.2833, contrast=0.7848),  # 0.0942 / 0.721
@@ -97,8 +98,10 @@ SLICE_PARAMS: dict[tuple[int, bool], dict[str, float]] = {
     (16, True): dict(intensity=0.8584, scale=0.0, bias=0.0, radius_mult=0.9737, cutoff=1.7986,
                      falloff=0.3589, contrast=0.6897),  # 0.0445 / 0.941
 }
-# Its 16-sample record (as CALIBRATION; tests check the held-out one). The bar (RMSE <=
-# 0.05, correlation >= 0.95 per scene) is met for sphere, wall and corner, not for box;
+# Its 16-sample record, the default's (tests check it on the held-out set). The bar (RMSE
+# <= 0.05, correlation >= 0.95 per scene) is met for sphere, wall and corner, not for box,
+# where ray marching the screen itself with 256 rays reaches 0.041 / 0.937 at best
+# (benchmarks/ssao_ceiling.py: what is hidden behind the boxes and off screen is missing);
 # Blender (ssao(P, N, depth=z, radius=1) vs 1 - Cycles AO): correlation 0.934, RMSE 0.061.
 SLICE_CALIBRATION = {
     "samples": 16, "size": (192, 144), "spp": 256, "holdout_size": (160, 120),
@@ -112,9 +115,12 @@ SLICE_CALIBRATION = {
 }
 
 
-def calibrated(samples: int, back: bool = False, estimator: str = "article") -> dict[str, float]:
-    """The calibrated defaults (see PARAMS; SLICE_PARAMS for ``estimator="slice"``) for a
-    sample count, with or without the back-face buffer (nearest calibrated count when
+DEFAULT_ESTIMATOR = "slice"
+
+
+def calibrated(samples: int, back: bool = False, estimator: str = DEFAULT_ESTIMATOR) -> dict[str, float]:
+    """The calibrated defaults (SLICE_PARAMS for ``estimator="slice"``, PARAMS for
+    ``"article"``) for a sample count, with or without the back-face buffer (nearest calibrated count when
     that one has none; without a back-face set, the front-only one)."""
     table = SLICE_PARAMS if _slice(estimator) else PARAMS
     keys = [k for k in table if k[1] == back] or [k for k in table if not k[1]]
@@ -520,7 +526,7 @@ def ssao(
     mips: bool = True,
     device: Device | None = None,
 ):
-    """Ambient occlusion of a G-buffer, the article's SSAO.
+    """Ambient occlusion of a G-buffer: the article's SSAO samples, read as GTAO slices.
 
     Parameters
     ----------
@@ -546,8 +552,13 @@ def ssao(
         from pairs of world positions and their depth.
     intensity, scale, bias
         The article's parameters; None takes the calibrated defaults for the sample
-        count (:func:`calibrated`, PARAMS). ``scale`` is per ``radius``:
-        d = |q - p| / radius * scale.
+        count and estimator (:func:`calibrated`). ``scale`` is per ``radius``:
+        d = |q - p| / radius * scale; a sample's weight is ``1 / (1 + d)``. ``bias``:
+        a sample whose direction v has ``dot(n, v) <= bias`` does not occlude (the
+        article's ``max(0, dot(n, v) - bias)``). The slice estimator's calibration
+        settles on scale = bias = 0 (bias up to 0.1 changes its error by under 1e-4;
+        scale 0.2 raises the pooled RMSE from 0.038 to 0.047); both still act when
+        given.
     depth
         Optional H x W planar view depth (world units) for world-space P/N.
     fov_y
@@ -605,17 +616,17 @@ def ssao(
         The pattern's radii (0.25, 0.5, 0.75, 1 of the radius; back faces 0.375 ..
         1.125) raised to this power; 1 = the article's. None: calibrated.
     estimator
-        ``"article"`` (None, the default): the article's sum of
-        ``max(0, n.v - bias) / (1 + d)`` over the samples. ``"slice"``: the same samples
-        read as the two sides of slices through the view vector, the horizon of each
-        side integrated in closed form (the cosine-weighted visible arc of Jimenez et
-        al.'s GTAO, SIGGRAPH 2016), with its own calibrated set (SLICE_PARAMS; ``scale``
-        and ``bias`` unused). Held-out error at 16 samples (SLICE_CALIBRATION): pooled
-        RMSE 0.038 / correlation 0.956 against 0.052 / 0.919, Blender correlation with
-        Cycles AO 0.934 against 0.894; the box scene misses the bar with it too (0.053 /
-        0.896). ssao_main costs 1.4-1.7x the article's (1920x1080, 16 samples, PoCL,
-        2 cores: 26.5-46 against 18.5-32 ms per megapixel across runs). Not the default: ``scale`` and
-        ``bias``, the article's own parameters, have no role in it.
+        ``"slice"`` (None, the default): each pattern direction's samples are one side
+        of a slice through the view vector; the side's horizon (the highest sample,
+        lowered by the distance window and ``1 / (1 + d)``) bounds the cosine-weighted
+        visible arc, integrated in closed form (Jimenez et al.'s GTAO, SIGGRAPH 2016);
+        occlusion is 1 - the arcs over the open arcs. ``"article"``: the article's mean
+        of ``max(0, n.v - bias) / (1 + d)`` over the samples. Each has its calibrated
+        set (SLICE_PARAMS, PARAMS). Held-out error at 16 samples: pooled RMSE 0.038 /
+        correlation 0.957 against the article's 0.052 / 0.919; Blender correlation with
+        Cycles AO 0.934 against 0.894 (SLICE_CALIBRATION, CALIBRATION). The slice
+        estimator's ssao_main costs about 1.45x the article's (1920x1080, 16 samples,
+        PoCL on 2 cores; ``benchmarks/ssao_speed.py``).
     mips
         A pixel whose outermost sample offset r is at least 64 pixels reads a decimated
         depth level for all its samples (a 2^L grid when r >= 2^(5+L): Scalable Ambient
@@ -743,7 +754,7 @@ def resolve_params(samples: int, back: bool, radius: float, intensity=None, scal
     the cutoff and falloff turned into ``range2`` and ``window`` (fa, fb) in world units,
     ``pattern`` into ``tangent`` and ``estimator`` into ``slice``; shared with the numpy
     reference."""
-    est = "article" if estimator is None else estimator
+    est = DEFAULT_ESTIMATOR if estimator is None else estimator
     prm = calibrated(samples, back, est)
     rmult = prm["radius_mult"] if radius_mult is None else float(radius_mult)
     if not rmult > 0 or not math.isfinite(rmult):

@@ -125,11 +125,14 @@ def occlusion(z, n, back_z, cam: Camera, radius: float, samples: int, intensity:
         m2 = l2 - k * (da - f32(2) * dn * na)
         dv = d0 * V[..., 0] + d1 * V[..., 1] + dz * V[..., 2] + nv * na * k
         with np.errstate(divide="ignore", invalid="ignore"):
-            c = dv / np.sqrt(m2)
+            sm = np.sqrt(m2)
         side = d0 * e0 + d1 * e1 - ev * (dv - nv * na * k) + k * na * on
         win = np.minimum(np.maximum(fa - l2 * fb, f32(0)), f32(1))
-        ok = inside & (qz > 0) & (m2 > f32(0.25) * l2) & (side > 0) & (l2 < f32(range2))
-        return np.where(ok, low + (c - low) * win, low).astype(np.float32)
+        ok = inside & (qz > 0) & (m2 > f32(0.25) * l2) & (side > 0) & (l2 < f32(range2)) \
+            & (dn > f32(bias) * sm)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lift = (dv - low * sm) * win / (sm + m2 * sc)
+        return np.where(ok, low + lift, low).astype(np.float32)
 
     def side(ox, oy, ks, kbs):
         """One side of a slice (SIDE in ssao.cl): its arc and its open arc."""
