@@ -16,7 +16,7 @@ and the back face seen at that pixel (the back-face buffer). What is left is wha
 screen cannot hold: surfaces hidden behind others and surfaces off screen.
 
 Prints RMSE / correlation against the ray-traced truth per scene and thickness. Costs
-about a minute per scene at 256 rays on 2 cores (numpy).
+3-4 minutes per scene at 256 rays on 2 cores (numpy); ``--rays 64`` for a quick look.
 """
 
 from __future__ import annotations

@@ -473,16 +473,28 @@ S_INLINE float slice_cos(__global const float* restrict zb, int px, int py, floa
     return ok ? low + (dv - low * sm) * win / (sm + m2 * sc) : low;
 }
 
-// One side of a slice: pixel offsets (ox, oy) of the full radius, its radii k1, k2 (and
-// kb1, kb2 on the back-face buffer when BACK); adds its arc to ao and its open arc to op.
+// The slice through V and the offset (ox, oy) of the full radius, its radii k1, k2 (and
+// kb1, kb2 on the back-face buffer when BACK): adds the arc of its side towards the offset
+// to ao and its open arc to op, and, when `both`, the same for the opposite side (offset
+// -(ox, oy): the same slice, so its set-up is this one negated; see PAIRED).
 // e = (ox / fx, oy / fy, 0) is the offset's view-space direction; the slice plane is
 // spanned by V and e, its axis a = e x V (|a|^2 = |e|^2 - (e.V)^2); the projected normal
 // has L^2 = 1 - (n.a)^2 / |a|^2, L cos n = n.V and L sin n = n.(e - (e.V) V) / |a|.
-// Measured at 1920x1080, 16 samples (PoCL, 2 cores): ssao_main ~1.5x the article's.
-#define SLICE_COS(buf, k) slice_cos(buf, x, y, sox * (k), soy * (k), ifx, ify, cx, cy,     \
-                                    p2, n0, n1, n2, v0, v1, v2, sa0, sa1, sa2, sna, nv, srq * srq, \
-                                    -ssn, se0, se1, sev, son, bias, sc, range2, fa, fb, lo, lw, lh, ls, li)
-#define SIDE(ox, oy, k1, k2, kb1, kb2) {                                                  \
+#define SLICE_COS(buf, g, k) slice_cos(buf, x, y, (g) * sox * (k), (g) * soy * (k), ifx, ify, cx, cy, \
+                                       p2, n0, n1, n2, v0, v1, v2, (g) * sa0, (g) * sa1, (g) * sa2, \
+                                       (g) * sna, nv, srq * srq, -(g) * ssn, (g) * se0, (g) * se1,  \
+                                       (g) * sev, (g) * son, bias, sc, range2, fa, fb,             \
+                                       lo, lw, lh, ls, li)
+// fo: F(-g sin n) for the open arc (F(c) = pi - F(-c): one s_arcf serves both sides)
+#define SIDE_ARC(g, fo, k1, k2, kb1, kb2) {                                               \
+        float shc = S_FMAX(SLICE_COS(zb, g, k1), SLICE_COS(zb, g, k2));                   \
+        if (BACK) shc = S_FMAX(shc, S_FMAX(SLICE_COS(back, g, kb1), SLICE_COS(back, g, kb2))); \
+        float gsn = (g) * ssn, gls = (g) * sls;                                           \
+        shc = S_FMIN(S_FMAX(shc, -gsn), 1.0f);                                            \
+        ao += 0.5f * (nv * (1.0f - shc * shc) + gls * s_arcf(shc));                       \
+        op += 0.5f * (nv * (1.0f - gsn * gsn) + gls * (fo));                              \
+    }
+#define SLICE_SIDES(ox, oy, k1, k2, kb1, kb2, both) {                                     \
         float sox = (ox), soy = (oy);                                                     \
         float se0 = sox * ifx, se1 = soy * ify;                                           \
         float sev = se0 * v0 + se1 * v1;                                                  \
@@ -493,11 +505,9 @@ S_INLINE float slice_cos(__global const float* restrict zb, int px, int py, floa
         float sra = gfx_sqrt(saa), srq = 1.0f / gfx_sqrt(S_FMAX(saa - sna * sna, 1e-30f)); \
         float ssn = S_FMIN(S_FMAX(son * srq, -1.0f), 1.0f);     /* sin n */               \
         float sls = son / sra;                                  /* L sin n */             \
-        float shc = S_FMAX(SLICE_COS(zb, k1), SLICE_COS(zb, k2));                         \
-        if (BACK) shc = S_FMAX(shc, S_FMAX(SLICE_COS(back, kb1), SLICE_COS(back, kb2)));  \
-        shc = S_FMIN(S_FMAX(shc, -ssn), 1.0f);                                            \
-        ao += 0.5f * (nv * (1.0f - shc * shc) + sls * s_arcf(shc));                       \
-        op += 0.5f * (nv * (1.0f - ssn * ssn) + sls * s_arcf(-ssn));                      \
+        float sfo = s_arcf(-ssn);                                                         \
+        SIDE_ARC(1.0f, sfo, k1, k2, kb1, kb2)                                             \
+        if (both) SIDE_ARC(-1.0f, 3.14159265f - sfo, k1, k2, kb1, kb2)                    \
     }
 
 // ITER (iterations = samples / 4, 1..8) and BACK (back-face buffer) are build options:
@@ -520,15 +530,23 @@ S_INLINE float slice_cos(__global const float* restrict zb, int px, int py, floa
 #define LODK 0
 #define ITER_BASE ITER
 #endif
+// PAIRED (SLICE, even ITER; base_directions makes iteration j + 1 the exact opposite
+// of iteration j, j even): both are the two sides of the same slices and share their
+// set-up; iteration j + 1 adds nothing of its own. The same output; ssao_main 0.87-0.88x
+// the time of unpaired sides (1920x1080, 16 samples, PoCL, best of 30 in turn).
+#ifndef PAIRED
+#define PAIRED 0
+#endif
 
 #define TERM(buf, ux, uy, k) ao_term(buf, x, y, (ux) * (k), (uy) * (k), ifx, ify, cx, cy,     \
                                          p0, p1, p2, n0, n1, n2, bias, sc, range2, fa, fb,    \
                                          lo, lw, lh, ls, li)
 #if SLICE
-#define ACCUMULATE                                                                        \
-        SIDE(ax, ay, rk0, rk2, rb0, rb2) SIDE(ex, ey, rk1, rk3, rb1, rb3)
+#define ACCUMULATE(j)                                                                     \
+        SLICE_SIDES(ax, ay, rk0, rk2, rb0, rb2, PAIRED && (!LODK || it > (j) + 1))        \
+        SLICE_SIDES(ex, ey, rk1, rk3, rb1, rb3, PAIRED && (!LODK || it > (j) + 1))
 #else
-#define ACCUMULATE                                                                        \
+#define ACCUMULATE(j)                                                                     \
         ao += TERM(zb, ax, ay, rk0) + TERM(zb, ex, ey, rk1)                             \
             + TERM(zb, ax, ay, rk2) + TERM(zb, ex, ey, rk3);                            \
         if (BACK) {                                                                       \
@@ -537,7 +555,7 @@ S_INLINE float slice_cos(__global const float* restrict zb, int px, int py, floa
         }
 #endif
 #define ITERATION(j)                                                                      \
-    if (ITER > (j) && (!LODK || it > (j))) {                                              \
+    if (ITER > (j) && (!LODK || it > (j)) && !(PAIRED && ((j) & 1))) {                    \
         float bx = dirs[2 * (j)], by = dirs[2 * (j) + 1];                                 \
         float dd = 2.0f * (bx * r0 + by * r1);                                            \
         float ax = bx - dd * r0, ay = by - dd * r1;          /* reflect(vec[j], rand) */  \
@@ -545,7 +563,7 @@ S_INLINE float slice_cos(__global const float* restrict zb, int px, int py, floa
         float sx = MAPX(ax, ay), sy = MAPY(ax, ay);  /* to pixels */                      \
         float tx = MAPX(ex, ey), ty = MAPY(ex, ey);                                       \
         ax = sx; ay = sy; ex = tx; ey = ty;                                               \
-        ACCUMULATE                                                                        \
+        ACCUMULATE(j)                                                                     \
     }
 
 // dirs: ITER unit base vectors evenly spaced (360 / ITER degrees; the article's 4 at 16

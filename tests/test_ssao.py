@@ -389,8 +389,8 @@ def test_sample_directions_balanced_for_every_count(iterations):
     allang = np.sort(np.mod(np.concatenate([ang, ang + turn]), 2 * np.pi))
     gaps = np.diff(np.concatenate([allang, allang[:1] + 2 * np.pi]))
     np.testing.assert_allclose(gaps, np.pi / iterations, atol=1e-6)
-    if iterations % 2 == 0:
-        np.testing.assert_allclose(d[0::2] + d[1::2], 0, atol=1e-6)
+    if iterations % 2 == 0:  # exact opposites: the slice kernel shares their slices (PAIRED)
+        np.testing.assert_array_equal(d[1::2], -d[0::2])
     if iterations == 4:
         np.testing.assert_allclose(d, [[1, 0], [-1, 0], [0, 1], [0, -1]], atol=1e-6)
         assert turn == pytest.approx(np.pi / 4)
@@ -408,7 +408,7 @@ def test_accuracy_bar_on_analytic_scenes(holdout_data):
 
 @pytest.mark.xfail(strict=True, reason="box misses the bar (held-out, 16 samples, defaults: "
                    "0.053 / 0.896, SLICE_CALIBRATION); the screen does not hold it: ray "
-                   "marching the G-buffer itself with 256 rays per pixel reaches 0.041 / 0.937 "
+                   "marching the G-buffer itself with 256 rays per pixel reaches 0.041 / 0.938 "
                    "at best, 0.040 / 0.943 with the back faces (benchmarks/ssao_ceiling.py; "
                    "test_screen_ceiling_below_the_box_bar)")
 def test_accuracy_bar_on_box(holdout_data):

@@ -100,7 +100,7 @@ SLICE_PARAMS: dict[tuple[int, bool], dict[str, float]] = {
 }
 # Its 16-sample record, the default's (tests check it on the held-out set). The bar (RMSE
 # <= 0.05, correlation >= 0.95 per scene) is met for sphere, wall and corner, not for box,
-# where ray marching the screen itself with 256 rays reaches 0.041 / 0.937 at best
+# where ray marching the screen itself with 256 rays reaches 0.041 / 0.938 at best
 # (benchmarks/ssao_ceiling.py: what is hidden behind the boxes and off screen is missing);
 # Blender (ssao(P, N, depth=z, radius=1) vs 1 - Cycles AO): correlation 0.934, RMSE 0.061.
 SLICE_CALIBRATION = {
@@ -163,7 +163,8 @@ def base_directions(iterations: int = 4) -> tuple[np.ndarray, float]:
     samples see 2 x iterations evenly spaced directions (the article's LOD line
     ``lerp(6, 2, z/far)`` indexes its 4-entry array past the end, and a fixed 45-degree
     partner leaves 24 samples lopsided). Opposite pairs come first and in bit-reversed
-    order, so the iterations LOD keeps (a prefix) stay balanced.
+    order, so the iterations LOD keeps (a prefix) stay balanced; a pair's second vector
+    is exactly the first negated (the slice kernel shares their slices).
     """
     n = int(iterations)
     if n % 2 == 0:
@@ -171,7 +172,10 @@ def base_directions(iterations: int = 4) -> tuple[np.ndarray, float]:
     else:
         ks = _spread_order(n)
     ang = np.array(ks, np.float64) * (2 * np.pi / n)
-    return np.stack([np.cos(ang), np.sin(ang)], -1).astype(np.float32), float(np.pi / n)
+    d = np.stack([np.cos(ang), np.sin(ang)], -1).astype(np.float32)
+    if n % 2 == 0:  # exact opposites (cos 90 and cos 270 differ in float): the kernel's PAIRED
+        d[1::2] = -d[0::2]
+    return d, float(np.pi / n)
 
 
 # -- projection --------------------------------------------------------------------------
@@ -824,11 +828,13 @@ def _main_options(iterations: int, back: bool, lod: bool, tangent: bool = False,
                   slice_: bool = False) -> str:
     """Build options of ssao_main: the sample loop is unrolled at build time (see the
     kernel); LOD builds up to 1.5x the iterations and skips per pixel; TANGENT the
-    tangent-plane pattern; SLICE the slice estimator; MIP_Q the depth levels' start."""
+    tangent-plane pattern; SLICE the slice estimator (PAIRED: opposite iterations share
+    their slices); MIP_Q the depth levels' start."""
+    top = _iterations(iterations, lod)
     tail = (f" -DBACK={int(back)} -DMIP_Q={MIP_Q}" + (" -DTANGENT=1" if tangent else "")
-            + (" -DSLICE=1" if slice_ else ""))
+            + (" -DSLICE=1" if slice_ else "")
+            + (" -DPAIRED=1" if slice_ and top % 2 == 0 else ""))  # see base_directions
     if lod:
-        top = _iterations(iterations, True)
         return f"-DITER={top} -DITER_BASE={iterations} -DLODK=1" + tail
     return f"-DITER={iterations}" + tail
 
