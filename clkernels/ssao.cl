@@ -339,7 +339,7 @@ __kernel void ssao_fit_rigid_solve(__global const float* restrict part, __global
 // Depth levels (McGuire, Mara, Luebke, "Scalable Ambient Obscurance", HPG 2012): the
 // samples of a pixel with a large screen radius read a decimated copy of the depth, so
 // its gathers stay in cache (1920x1080, radius ~200 px: ssao_main about 2x faster).
-// Level L (one buffer; offsets and sizes in `lvl`) holds full-res pixel (2^L x, 2^L y)
+// Level L (one buffer; offsets in `lvl`) holds full-res pixel (2^L x, 2^L y)
 // at (x, y). A pixel whose outermost sample offset r is at least 2^(MIP_Q + L) pixels
 // reads level L for all its samples: each snaps to the nearest point of the 2^L grid,
 // at most r / 2^(MIP_Q + 1) away (1/64 of the outermost offset, 1/16 of the innermost
@@ -358,17 +358,18 @@ S_INLINE int mip_level(float r, int nlev) {
     int e = ((as_int(r) >> 23) & 0xFF) - 127 - MIP_Q;
     return e < 0 ? 0 : (e > nlev ? nlev : e);
 }
-// The level record: buffer offset, width, height, grid step and its inverse, picked by
-// selects among values loaded once (a per-lane index into the table is a gather, and an
-// == chain becomes a switch: either keeps the loop scalar).
+// The level record: the buffer offset picked by selects among values loaded once (a
+// per-lane index into the table is a gather, and an == chain becomes a switch: either
+// keeps the loop scalar); its size ceil(w / 2^L) x ceil(h / 2^L) (depth_levels), grid
+// step 2^L and its inverse made from the float exponent (no division; the width,
+// height and step picked by selects as well cost ~8% of ssao_main).
 #define LV_PICK(L, a) ((L) >= 6 ? a##6 : (L) >= 5 ? a##5 : (L) >= 4 ? a##4 : (L) >= 3 ? a##3 \
                        : (L) >= 2 ? a##2 : (L) >= 1 ? a##1 : a##0)
-#define LV_LOAD(k) int lvo##k = lvl[k], lvw##k = lvl[8 + k], lvh##k = lvl[16 + k]; \
-                   float lvs##k = (float)(1 << k);
+#define LV_LOAD(k) int lvo##k = lvl[k];
 #define LEVEL_VARS(r)                                                                     \
     int L = mip_level((r) * rmax, nlev);                                                  \
-    int lo = LV_PICK(L, lvo), lw = LV_PICK(L, lvw), lh = LV_PICK(L, lvh);                 \
-    float ls = LV_PICK(L, lvs), li = 1.0f / ls;
+    int lo = LV_PICK(L, lvo), lw = (w + (1 << L) - 1) >> L, lh = (h + (1 << L) - 1) >> L; \
+    float ls = as_float((127 + L) << 23), li = as_float((127 - L) << 23);
 
 // The sample point q of pixel (px, py) at offset (ox, oy), for ao_term and slice_cos:
 // the nearest point of the depth level's grid, kept in float (exact for any image size)

@@ -460,11 +460,11 @@ def _prep(dev: Device, pos: DeviceImage, depth: DeviceImage | None, back: Device
 
 
 def _levels_buffer(dev: Device, levels: list[tuple[int, int, int]]):
-    """ssao_main's level table: offsets, widths, heights, 8 int32 each."""
-    t = np.zeros((3, 8), np.int32)
-    for lv, row in enumerate(levels):
-        t[:, lv] = row
-    return _table(dev, ("levels", *levels), lambda: t.reshape(1, -1), np.int32)
+    """ssao_main's level table: the levels' offsets, 8 int32 (their sizes follow from
+    level 0's, see depth_levels)."""
+    t = np.zeros((1, 8), np.int32)
+    t[0, :len(levels)] = [off for off, _, _ in levels]
+    return _table(dev, ("levels", *levels), lambda: t, np.int32)
 
 
 def _check_float(img: DeviceImage, name: str, min_ch: int) -> None:
