@@ -22,7 +22,7 @@ from ..quality import correlation, rmse
 from ..reference import ssao as ref
 from ..runtime import get_device
 from ..scenes import gbuffer
-from ..timing import time_call, time_host
+from ..timing import time_host, time_interleaved
 from . import BenchContext, BenchRecord, FailureSeries, register_bench
 
 RADIUS = 1.0
@@ -77,18 +77,24 @@ def bench_ssao(ctx: BenchContext) -> list[BenchRecord]:
     mp = w * h / 1e6
     rows: list[BenchRecord] = []
     repeat = 2 if ctx.quick else max(3, min(ctx.repeat, 5))
-    for name, opts in _settings(ctx.quick):
-        dkw = _kw(opts, dback)
-        dev_ms, _, _ = time_call(lambda: fx.ssao(dpos, dnrm, radius=RADIUS, **dkw), repeat=repeat, device=dev)
-        e2e_ms, _, _ = time_call(lambda: fx.ssao(big.position, big.normal, radius=RADIUS, **_kw(opts, big.back_position)),
-                                 repeat=max(1, repeat - 1), device=dev)
+    # every setting timed in turn within each repeat, so a busy shared machine slows them
+    # alike and their ratios to 16 samples mean something (row by row they swung +-30%)
+    settings = _settings(ctx.quick)
+    calls = {name: (lambda kw=_kw(opts, dback): fx.ssao(dpos, dnrm, radius=RADIUS, **kw))
+             for name, opts in settings}
+    calls["auto"] = lambda: fx.ssao(dpos, dnrm, radius=RADIUS, quality="auto", error_budget=0.03)
+    on_dev = time_interleaved(calls, repeat=repeat, device=dev)
+    from_host = time_interleaved({name: (lambda kw=_kw(opts, big.back_position):
+                                         fx.ssao(big.position, big.normal, radius=RADIUS, **kw))
+                                  for name, opts in settings}, repeat=max(1, repeat - 1), device=dev)
+    for name, opts in settings:
+        dev_ms, e2e_ms = on_dev[name][0], from_host[name][0]
         err, cor = _accuracy(data, opts)
         rows.append(BenchRecord("ssao", name, dev_ms, e2e_ms, err, "RMSE vs ray-traced AO",
                                 extra=dict(ms_per_mp=round(dev_ms / mp, 2), correlation=round(cor, 4))))
     # quality="auto": the pick for this G-buffer and what it costs (the pick included)
     pick = fx.auto_quality(big.position, big.normal, radius=RADIUS, error_budget=0.03)
-    auto_ms, _, _ = time_call(lambda: fx.ssao(dpos, dnrm, radius=RADIUS, quality="auto", error_budget=0.03),
-                              repeat=max(1, repeat - 1), device=dev)
+    auto_ms = on_dev["auto"][0]  # the probes included
     err, cor = _accuracy(data, dict(samples=pick["samples"], half_res=pick["half_res"], blur=pick["blur"]))
     rows.append(BenchRecord("ssao", "auto (budget 0.03)", auto_ms, None, err, "RMSE vs ray-traced AO",
                             extra=dict(pick={k: pick[k] for k in ("samples", "half_res", "blur")},
@@ -109,12 +115,10 @@ def bench_ssao(ctx: BenchContext) -> list[BenchRecord]:
     radii = (0.05, 0.1, 0.25, 0.5, 1.0)
     xs = [round(r * fx.calibrated(16)["radius_mult"] * f / zmed, 1) for r in radii]
     series = {}
+    curve = time_interleaved({(r, mips): (lambda r=r, mips=mips: fx.ssao(dpos, dnrm, radius=r, mips=mips))
+                              for r in radii for mips in (True, False)}, repeat=repeat, device=dev)
     for label, mips in (("depth levels (default)", True), ("full-res depth only", False)):
-        ys = []
-        for r in radii:
-            ms, _, _ = time_call(lambda: fx.ssao(dpos, dnrm, radius=r, mips=mips), repeat=repeat, device=dev)
-            ys.append(ms / mp)
-        series[f"{w}x{h}, {label}"] = (xs, ys)
+        series[f"{w}x{h}, {label}"] = (xs, [curve[(r, mips)][0] / mp for r in radii])
     ctx.failures.append(FailureSeries("ssao", "device time vs screen radius (16 samples)",
                                       "screen radius at the median depth (px)", "ms per megapixel",
                                       series, log_x=True))
