@@ -628,9 +628,10 @@ def ssao(
         of ``max(0, n.v - bias) / (1 + d)`` over the samples. Each has its calibrated
         set (SLICE_PARAMS, PARAMS). Held-out error at 16 samples: pooled RMSE 0.038 /
         correlation 0.957 against the article's 0.052 / 0.919; Blender correlation with
-        Cycles AO 0.934 against 0.894 (SLICE_CALIBRATION, CALIBRATION). The slice
-        estimator's ssao_main costs about 1.45x the article's (1920x1080, 16 samples,
-        PoCL on 2 cores; ``benchmarks/ssao_speed.py``).
+        Cycles AO 0.934 against 0.894 (SLICE_CALIBRATION, CALIBRATION). The article's
+        sum takes 0.70-0.76x the slice estimator's time (1920x1080, 16 samples, PoCL on
+        2 cores; ``benchmarks/ssao_speed.py``). Even sample counts are cheaper per sample
+        with the slices (opposite directions share a slice): 12 cost about what 16 do.
     mips
         A pixel whose outermost sample offset r is at least 64 pixels reads a decimated
         depth level for all its samples (a 2^L grid when r >= 2^(5+L): Scalable Ambient
