@@ -631,7 +631,8 @@ def ssao(
         Cycles AO 0.934 against 0.894 (SLICE_CALIBRATION, CALIBRATION). The article's
         sum takes 0.70-0.76x the slice estimator's time (1920x1080, 16 samples, PoCL on
         2 cores; ``benchmarks/ssao_speed.py``). Even sample counts are cheaper per sample
-        with the slices (opposite directions share a slice): 12 cost about what 16 do.
+        with the slices (opposite directions share a slice): 12 cost 0.93x of 16, 20
+        as much as 24.
     mips
         A pixel whose outermost sample offset r is at least 64 pixels reads a decimated
         depth level for all its samples (a 2^L grid when r >= 2^(5+L): Scalable Ambient
