@@ -533,7 +533,7 @@ S_INLINE float slice_cos(__global const float* restrict zb, int px, int py, floa
 #endif
 // PAIRED (SLICE, even ITER; base_directions makes iteration j + 1 the exact opposite
 // of iteration j, j even): both are the two sides of the same slices and share their
-// set-up; iteration j + 1 adds nothing of its own. The same output; ssao_main 0.82-0.90x
+// set-up; iteration j + 1 adds nothing of its own. The same output; ssao_main 0.82-0.89x
 // the time of unpaired sides (1920x1080, 16 samples, PoCL; benchmarks/ssao_build_ab.py
 // -- -DPAIRED=0 "").
 #ifndef PAIRED
