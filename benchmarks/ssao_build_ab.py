@@ -14,10 +14,9 @@ from __future__ import annotations
 import argparse
 import warnings
 
+from gpgpu_fx.bench.ssao import timing_frame
 from gpgpu_fx.effects import ssao as fx
-from gpgpu_fx.image import DeviceImage
 from gpgpu_fx.runtime import events_ms, get_device
-from gpgpu_fx.scenes import gbuffer
 
 
 def main() -> None:
@@ -33,8 +32,7 @@ def main() -> None:
     warnings.filterwarnings("ignore", message="Non-empty compiler output")
     w, h = (int(v) for v in a.size.lower().split("x"))
     dev = get_device()
-    sc = gbuffer.box(w, h)
-    pos, nrm = (DeviceImage.from_numpy(x, dev) for x in (sc.position, sc.normal))
+    _, pos, nrm, _ = timing_frame(w, h, dev)
     shipped = fx._main_options
     best = {f: float("inf") for f in a.flags}
     try:

@@ -12,11 +12,9 @@ from __future__ import annotations
 
 import argparse
 
-from gpgpu_fx.bench.ssao import _kw
+from gpgpu_fx.bench.ssao import _kw, timing_frame
 from gpgpu_fx.effects import ssao as fx
-from gpgpu_fx.image import DeviceImage
 from gpgpu_fx.runtime import get_device
-from gpgpu_fx.scenes import gbuffer
 from gpgpu_fx.timing import time_interleaved
 
 VARIANTS = {
@@ -37,8 +35,7 @@ def main() -> None:
     a = ap.parse_args()
     w, h = (int(v) for v in a.size.lower().split("x"))
     dev = get_device()
-    sc = gbuffer.box(w, h)
-    pos, nrm, back = (DeviceImage.from_numpy(x, dev) for x in (sc.position, sc.normal, sc.back_position))
+    _, pos, nrm, back = timing_frame(w, h, dev)
 
     def call(opts: dict):
         kw = _kw(opts, back)

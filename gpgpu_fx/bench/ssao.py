@@ -63,6 +63,13 @@ def _accuracy(data, opts: dict) -> tuple[float, float]:
     return rmse(a, t), correlation(a, t)
 
 
+def timing_frame(w: int, h: int, dev):
+    """The timing scene (boxes before a wall) at w x h, with its position, normal and
+    back-face buffers on ``dev``."""
+    sc = gbuffer.box(w, h)
+    return (sc, *(DeviceImage.from_numpy(x, dev) for x in (sc.position, sc.normal, sc.back_position)))
+
+
 @register_bench("ssao")
 def bench_ssao(ctx: BenchContext) -> list[BenchRecord]:
     dev = get_device()
@@ -70,10 +77,7 @@ def bench_ssao(ctx: BenchContext) -> list[BenchRecord]:
     aw, ah = (160, 90) if ctx.quick else (480, 270)
     spp = 64 if ctx.quick else 256
     data = [(sc, gbuffer.trace_ao(sc, RADIUS, spp=spp, seed=11)) for sc in gbuffer.all_scenes(aw, ah)]
-    big = gbuffer.box(w, h)
-    dpos = DeviceImage.from_numpy(big.position, dev)
-    dnrm = DeviceImage.from_numpy(big.normal, dev)
-    dback = DeviceImage.from_numpy(big.back_position, dev)
+    big, dpos, dnrm, dback = timing_frame(w, h, dev)
     mp = w * h / 1e6
     rows: list[BenchRecord] = []
     repeat = 2 if ctx.quick else max(3, min(ctx.repeat, 5))

@@ -441,7 +441,6 @@ def _prep(dev: Device, pos: DeviceImage, depth: DeviceImage | None, back: Device
     levels = depth_levels(w, h, max_offset_px)
     total = levels[-1][0] + levels[-1][1] * levels[-1][2]
     k = dev.kernel("ssao.cl", "ssao_prep")
-    kd = dev.kernel("ssao.cl", "ssao_decimate")
 
     def one(src: DeviceImage, dep: DeviceImage | None, label: str) -> DeviceImage:
         z = DeviceImage.empty((1, total), np.float32, dev)
@@ -449,14 +448,21 @@ def _prep(dev: Device, pos: DeviceImage, depth: DeviceImage | None, back: Device
                    np.int32(src.channels), np.int32(sw), np.int32(sh), np.int32(w), np.int32(h),
                    np.int32(step), np.float32(far), xf, z.buffer, label=label)
         for lv, (off, lw, lh) in enumerate(levels[1:], 1):  # every 2^L-th pixel of level 0
-            dev.launch(kd, (lw, lh), LOCAL, z.buffer, np.int32(0), np.int32(1), np.int32(w),
-                       np.int32(lw), np.int32(lh), np.int32(2 ** lv), z.buffer, np.int32(off),
-                       label=label)
+            _launch_decimate(dev, z.buffer, 0, 1, w, lw, lh, 2 ** lv, z.buffer, off, label)
         return z
 
     # the back faces have no depth channel: their own transformed z
     return _Prepared(w, h, one(pos, depth, "ssao_prep"),
                      one(back, None, "ssao_prep_back") if back is not None else None, levels)
+
+
+def _launch_decimate(dev: Device, src, src_off: int, ch: int, sw: int, w: int, h: int, k: int,
+                     dst, dst_off: int, label: str) -> None:
+    """ssao_decimate: every k-th pixel of every k-th row of a ch-channel image (rows sw
+    wide, from element src_off of buffer src) into w x h pixels at element dst_off of dst."""
+    dev.launch(dev.kernel("ssao.cl", "ssao_decimate"), (w, h), LOCAL, src, np.int32(src_off),
+               np.int32(ch), np.int32(sw), np.int32(w), np.int32(h), np.int32(k), dst,
+               np.int32(dst_off), label=label)
 
 
 def _levels_buffer(dev: Device, levels: list[tuple[int, int, int]]):
@@ -888,10 +894,8 @@ def _decimate(img, k: int):
     _check_float(img, "input", 1)
     h, w = -(-img.height // k), -(-img.width // k)
     out = DeviceImage.empty((h, w) if img.channels == 1 else (h, w, img.channels), np.float32, img.device)
-    dev = img.device
-    dev.launch(dev.kernel("ssao.cl", "ssao_decimate"), (w, h), LOCAL, img.buffer, np.int32(0),
-               np.int32(img.channels), np.int32(img.width), np.int32(w), np.int32(h), np.int32(k),
-               out.buffer, np.int32(0), label="ssao_auto")
+    _launch_decimate(img.device, img.buffer, 0, img.channels, img.width, w, h, k, out.buffer, 0,
+                     "ssao_auto")
     return out
 
 

@@ -135,7 +135,8 @@ def occlusion(z, n, back_z, cam: Camera, radius: float, samples: int, intensity:
         return np.where(ok, low + lift, low).astype(np.float32)
 
     def side(ox, oy, ks, kbs):
-        """One side of a slice (SIDE in ssao.cl): its arc and its open arc."""
+        """One side of a slice (SIDE_ARC in ssao.cl, each side on its own): its arc and
+        its open arc."""
         v0, v1, v2 = V[..., 0], V[..., 1], V[..., 2]
         e0, e1 = ox * ifx, oy * ify
         ev = e0 * v0 + e1 * v1
@@ -148,11 +149,13 @@ def occlusion(z, n, back_z, cam: Camera, radius: float, samples: int, intensity:
             sn = np.minimum(np.maximum(on * rq, f32(-1)), f32(1))
             ls = on / ra
         irq2 = rq * rq
-        hc = np.maximum(slice_cos(z, ox * ks[0], oy * ks[0], a, na, irq2, -sn, e0, e1, ev, on),
-                        slice_cos(z, ox * ks[1], oy * ks[1], a, na, irq2, -sn, e0, e1, ev, on))
+
+        def horizon(zb, kk):  # the horizon cosine of the sample at radius kk
+            return slice_cos(zb, ox * kk, oy * kk, a, na, irq2, -sn, e0, e1, ev, on)
+
+        hc = np.maximum(horizon(z, ks[0]), horizon(z, ks[1]))
         if back_z is not None:
-            hc = np.maximum(hc, np.maximum(slice_cos(back_z, ox * kbs[0], oy * kbs[0], a, na, irq2, -sn, e0, e1, ev, on),
-                                           slice_cos(back_z, ox * kbs[1], oy * kbs[1], a, na, irq2, -sn, e0, e1, ev, on)))
+            hc = np.maximum(hc, np.maximum(horizon(back_z, kbs[0]), horizon(back_z, kbs[1])))
         hc = np.minimum(np.maximum(hc, -sn), f32(1))
         arc = f32(0.5) * (nv * (f32(1) - hc * hc) + ls * s_arcf(hc))
         opn = f32(0.5) * (nv * (f32(1) - sn * sn) + ls * s_arcf(-sn))
@@ -190,7 +193,7 @@ def occlusion(z, n, back_z, cam: Camera, radius: float, samples: int, intensity:
         ex, ey = ax * rc - ay * rs, ax * rs + ay * rc
         ax, ay, ex, ey = m00 * ax + m01 * ay, m10 * ax + m11 * ay, m00 * ex + m01 * ey, m10 * ex + m11 * ey
         k = radii
-        if slice_:  # two sides of slices (SIDE in ssao.cl)
+        if slice_:  # two sides of slices (SLICE_SIDES in ssao.cl)
             (s1, o1), (s2, o2) = side(ax, ay, (k[0], k[2]), (k[4], k[6])), side(ex, ey, (k[1], k[3]), (k[5], k[7]))
             ao += np.where(it > j, s1 + s2, f32(0))
             op += np.where(it > j, o1 + o2, f32(0))
