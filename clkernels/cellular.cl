@@ -21,15 +21,7 @@
 #include "common.h"
 
 // PoCL: library calls (floor, fabs, min) and non-inlined helpers stop the loop
-// vectoriser, so force inlining and use the clang builtins (see common.h's gfx_sqrt).
-#define CINL GFX_INLINE
-#ifdef GFX_POCL
-#define FLOORF(x) __builtin_floorf(x)
-#define FABSF(x) __builtin_fabsf(x)
-#else
-#define FLOORF(x) floor(x)
-#define FABSF(x) fabs(x)
-#endif
+// vectoriser: helpers are GFX_INLINE and use common.h's builtin wrappers.
 #define MINI(a, b) ((a) < (b) ? (a) : (b))
 #define MAXI(a, b) ((a) > (b) ? (a) : (b))
 #define MINF(a, b) ((a) < (b) ? (a) : (b))
@@ -37,21 +29,21 @@
 
 // u in [0, 1) from the top 24 bits (exactly representable), then o = 0.5 + j (u - 0.5):
 // a point uniformly jittered within [0.5 - j/2, 0.5 + j/2) of its cell.
-CINL float unit24(uint h) { return (float)(int)(h >> 8) * 0x1p-24f; }
+GFX_INLINE float unit24(uint h) { return (float)(int)(h >> 8) * 0x1p-24f; }
 
 // Row hash: hash(cy + seed_hash); cell hash: hash(cx + row hash). The y offset uses the
-// same cell hash times a golden-ratio odd constant (its top bits).
-CINL uint row_hash(int cy, uint seedh) { return gfx_hash32((uint)cy + seedh); }
-CINL uint col_hash(int cx, uint rowh) { return gfx_hash32((uint)cx + rowh); }
-CINL float off_x(uint h, float jit) { return 0.5f + jit * (unit24(h) - 0.5f); }
-CINL float off_y(uint h, float jit) { return 0.5f + jit * (unit24(h * 0x9E3779B1U) - 0.5f); }
+// same cell hash times a golden-ratio odd constant CELL_GOLD (its top bits; a -D option).
+GFX_INLINE uint row_hash(int cy, uint seedh) { return gfx_hash32((uint)cy + seedh); }
+GFX_INLINE uint col_hash(int cx, uint rowh) { return gfx_hash32((uint)cx + rowh); }
+GFX_INLINE float off_x(uint h, float jit) { return 0.5f + jit * (unit24(h) - 0.5f); }
+GFX_INLINE float off_y(uint h, float jit) { return 0.5f + jit * (unit24(h * CELL_GOLD) - 0.5f); }
 
 #if METRIC == 0
-CINL float metric(float dx, float dy) { return dx * dx + dy * dy; }
+GFX_INLINE float metric(float dx, float dy) { return dx * dx + dy * dy; }
 #elif METRIC == 1
-CINL float metric(float dx, float dy) { return FABSF(dx) + FABSF(dy); }
+GFX_INLINE float metric(float dx, float dy) { return gfx_fabsf(dx) + gfx_fabsf(dy); }
 #else
-CINL float metric(float dx, float dy) { return MAXF(FABSF(dx), FABSF(dy)); }
+GFX_INLINE float metric(float dx, float dy) { return MAXF(gfx_fabsf(dx), gfx_fabsf(dy)); }
 #endif
 
 // Keep the two smallest distances without branches: f2 = min(f2, max(f1, d)).
@@ -59,8 +51,8 @@ CINL float metric(float dx, float dy) { return MAXF(FABSF(dx), FABSF(dy)); }
 
 // Exact modulo for the rare paths (ring search, brute force); the vectorised 3x3/5x5 path
 // uses wrap_near, two conditional steps (exact for x in [-2n, 3n)).
-CINL int wrap_mod(int x, int n) { int m = x % n; return m < 0 ? m + n : m; }
-CINL int wrap_near(int x, int n) {
+GFX_INLINE int wrap_mod(int x, int n) { int m = x % n; return m < 0 ? m + n : m; }
+GFX_INLINE int wrap_near(int x, int n) {
     x += x < 0 ? n : 0;  x += x < 0 ? n : 0;
     x -= x >= n ? n : 0; x -= x >= n ? n : 0;
     return x;
@@ -74,7 +66,7 @@ CINL int wrap_near(int x, int n) {
 #endif
 
 // Distance of the sample (fx, fy) to one cell (d = cell offset) of the neighbourhood.
-CINL float cell_dist(int dx_c, int dy_c, int cx, int cy, float fx, float fy, uint seedh,
+GFX_INLINE float cell_dist(int dx_c, int dy_c, int cx, int cy, float fx, float fy, uint seedh,
                        float jit) {
     uint h = col_hash(cx, row_hash(cy, seedh));
     float dx = ((float)dx_c + off_x(h, jit)) - fx;
@@ -85,14 +77,14 @@ CINL float cell_dist(int dx_c, int dy_c, int cx, int cy, float fx, float fy, uin
 // Lower bound of the distance from (fx, fy) to any point of cell offset (dcx, dcy): the
 // points lie in [omin, omax]^2 of their cell (the exact extremes of o, passed by the host),
 // and rounding is monotone, so no point of the cell can compute a smaller distance.
-CINL float cell_bound(int dcx, int dcy, float fx, float fy, float omin, float omax) {
+GFX_INLINE float cell_bound(int dcx, int dcy, float fx, float fy, float omin, float omax) {
     float gx = MAXF(MAXF(((float)dcx + omin) - fx, fx - ((float)dcx + omax)), 0.0f);
     float gy = MAXF(MAXF(((float)dcy + omin) - fy, fy - ((float)dcy + omax)), 0.0f);
     return metric(gx, gy);
 }
 
 // Lower bound for a whole ring r (cells with max(|dcx|, |dcy|) == r): its nearest side.
-CINL float ring_bound(int r, float fx, float fy, float omin, float omax) {
+GFX_INLINE float ring_bound(int r, float fx, float fy, float omin, float omax) {
     float g = MINF(MINF(((float)r + omin) - fx, fx - ((float)(-r) + omax)),
                    MINF(((float)r + omin) - fy, fy - ((float)(-r) + omax)));
     g = MAXF(g, 0.0f);
@@ -106,7 +98,7 @@ CINL float ring_bound(int r, float fx, float fy, float omin, float omax) {
 #endif
 
 // The fixed (2 RAD + 1)^2 neighbourhood, branch-free so the per-work-item loop vectorises.
-CINL float2 search_box(int ci, int cj, float fx, float fy, int ncx, int ncy, uint seedh,
+GFX_INLINE float2 search_box(int ci, int cj, float fx, float fy, int ncx, int ncy, uint seedh,
                          float jit) {
     float f1 = INFINITY, f2 = INFINITY;
     int cxs[2 * RAD + 1];
@@ -129,7 +121,7 @@ CINL float2 search_box(int ci, int cj, float fx, float fy, int ncx, int ncy, uin
 
 // Every point of the domain (plus a 3-cell margin that holds every point a sample's F2
 // can come from; see gpgpu_fx/effects/cellular.py): the article's O(n m) baseline.
-CINL float2 search_brute(int ci, int cj, float fx, float fy, int ncx, int ncy, uint seedh,
+GFX_INLINE float2 search_brute(int ci, int cj, float fx, float fy, int ncx, int ncy, uint seedh,
                            float jit) {
     float f1 = INFINITY, f2 = INFINITY;
     int x0 = MINI(ci, 0) - 3, x1 = MAXI(ci, ncx - 1) + 3;
@@ -156,7 +148,7 @@ CINL float2 search_brute(int ci, int cj, float fx, float fy, int ncx, int ncy, u
 // than the current F2 (F1 for feature f1), each ring cell only when its square is.
 // Terminates: with jitter <= 1, F2 < 1.81 (euclidean), 2.5 (manhattan), 1.5 (chebyshev),
 // so r <= 3 always; the cap only guards against bad input.
-CINL float2 search_rings(float2 f, int ci, int cj, float fx, float fy, int ncx, int ncy,
+GFX_INLINE float2 search_rings(float2 f, int ci, int cj, float fx, float fy, int ncx, int ncy,
                            uint seedh, float jit, float omin, float omax) {
     float f1 = f.x, f2 = f.y;
     for (int r = 2; r <= 8; r++) {
@@ -174,7 +166,7 @@ CINL float2 search_rings(float2 f, int ci, int cj, float fx, float fy, int ncx, 
     return (float2)(f1, f2);
 }
 
-CINL float feature_of(float2 f) {
+GFX_INLINE float feature_of(float2 f) {
 #if METRIC == 0
     float f1 = gfx_sqrt(f.x), f2 = gfx_sqrt(f.y);
 #else
@@ -192,7 +184,7 @@ CINL float feature_of(float2 f) {
 // Split a sample into cell and fraction; tileable textures wrap the cell (exactly, so a
 // sample and its copy one period away give bit-identical values).
 #define SPLIT(px, py, ci, cj, fx, fy)                            \
-    float fl_x = FLOORF(px), fl_y = FLOORF(py);                     \
+    float fl_x = gfx_floorf(px), fl_y = gfx_floorf(py);                     \
     int ci = (int)fl_x, cj = (int)fl_y;                           \
     float fx = (px) - fl_x, fy = (py) - fl_y;                     \
     ci = WRAP_MOD_SAMPLE(ci, ncx); cj = WRAP_MOD_SAMPLE(cj, ncy);
@@ -213,7 +205,7 @@ CINL float feature_of(float2 f) {
 // closer point.
 #if SEARCH == 3
 // Pass 1 writes the feature of every sample whose ring 2 cannot hold a closer point; for
-// the others (under 1% for euclidean F2 at full jitter, 13% for manhattan F2) it keeps f1
+// the others (a small share at full jitter, more for manhattan F2) it keeps f1
 // in out and f2 in scratch with the sign bit set as the flag (f2 >= 0, and the sign bit
 // also marks +0); a chunk without flags skips pass 2. Separate scalar stores: float2
 // stores stop the vectoriser.

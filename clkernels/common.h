@@ -3,8 +3,8 @@
 #define GFX_COMMON_H
 
 // PoCL's sqrt() is a library call the loop vectoriser cannot widen; the clang builtin
-// lowers to llvm.sqrt, which it can (measured: 14 ms -> 1.9 ms on a 4K frame). The host
-// passes -DGFX_POCL only when building for PoCL.
+// lowers to llvm.sqrt, which it can (docs/pocl.md). The host passes -DGFX_POCL only when
+// building for PoCL.
 #ifdef GFX_POCL
 #define gfx_sqrt(x) __builtin_sqrtf(x)
 #else
@@ -30,6 +30,20 @@ GFX_INLINE uint gfx_hash32(uint x) {
     x ^= x >> 16;
     return x;
 }
+
+// -- PoCL builtin wrappers of the noise and cellular kernels ---------------------------
+// floor, fabs and fma are library calls on PoCL, and a call stops the loop vectoriser; the
+// clang builtins lower to LLVM intrinsics, which it widens (docs/pocl.md).
+#ifdef GFX_POCL
+#define gfx_floorf(x) __builtin_floorf(x)
+#define gfx_fabsf(x) __builtin_fabsf(x)
+#define gfx_fmaf(a, b, c) __builtin_fmaf(a, b, c)
+#else
+#define gfx_floorf(x) floor(x)
+#define gfx_fabsf(x) fabs(x)
+#define gfx_fmaf(a, b, c) fma(a, b, c)
+#endif
+// -- end of the noise and cellular wrappers ---------------------------------------------
 
 // Every kernel gets its true sizes as arguments; the host pads global sizes up to the
 // local size, so work-items past the end must return.

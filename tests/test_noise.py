@@ -384,3 +384,70 @@ def test_cli_noise_and_frames(tmp_path):
     np.testing.assert_array_equal(np.asarray(frame6, np.float32).reshape(16, 24), want)
     assert main(["noise", "--dynamic", "-o", str(tmp_path / "x.png")]) == 2
     assert main(["noise", "--dynamic", "-o", pattern, "--frames", "abc"]) == 2
+
+
+# -- refused inputs (no silent inf/NaN images) -------------------------------------------
+@pytest.mark.parametrize("kw", [dict(offset=(1e12, 0)), dict(offset=(np.nan, 0)),
+                                dict(offset=(0, np.inf)), dict(lacunarity=np.inf, octaves=2),
+                                dict(gain=np.inf, octaves=2), dict(gain=np.nan, octaves=2),
+                                dict(scale=1e-30), dict(scale=np.inf), dict(scale=np.nan),
+                                dict(gain=1e300, octaves=16),
+                                dict(lacunarity=1e6, octaves=4), dict(octaves=2.5)])
+def test_perlin_refuses_what_float32_cannot_hold(dev, kw):
+    args = dict(scale=8.0)
+    args.update(kw)
+    with pytest.raises(UsageError):
+        N.perlin((16, 16), device=dev, **args)
+    with pytest.raises(UsageError):
+        N.DynamicNoise((16, 16), device=dev, **args)
+
+
+def test_perlin_far_but_valid_offset_is_finite(dev):
+    img = N.perlin((8, 8), 8.0, offset=(1e6, -1e6), octaves=3, device=dev)
+    assert np.isfinite(img).all() and np.abs(img).max() <= 1.0
+
+
+@pytest.mark.parametrize("v", [2.0**63, -2.0**62, 1e30, 1e300, np.inf, -np.inf, np.nan])
+def test_improved_noise_refuses_beyond_its_range(dev, v):
+    with pytest.raises(UsageError):
+        N.improved_noise(v, 0.5, 0.5, device=dev)
+    with pytest.raises(UsageError):
+        N.improved_noise(np.array([0.5, v]), 0.5, 0.5, precision="float", device=dev)
+
+
+def test_improved_noise_just_inside_its_range(dev):
+    v = 2.0**62 - 2.0**10
+    assert np.isfinite(N.improved_noise(v, 0.5, 0.5, device=dev))
+
+
+@pytest.mark.parametrize("argv", [["--offset=1e12,0"], ["--offset=nan,0"], ["--lacunarity", "inf"],
+                                  ["--gain", "inf"], ["--scale", "1e-30"]])
+def test_cli_noise_refuses_non_finite_settings(tmp_path, capsys, argv):
+    from gpgpu_fx.cli.main import main
+
+    out = tmp_path / "n.exr"
+    assert main(["noise", "-o", str(out), "--size", "16x16", "--octaves", "3", *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("gpgpu-fx: error:")
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("frames", ["1.5-3", "2.5", "1-2x0.5"])
+def test_cli_noise_refuses_fractional_frames(tmp_path, frames):
+    from gpgpu_fx.cli.main import main
+
+    pattern = str(tmp_path / "n.####.png")
+    assert main(["noise", "--dynamic", "-o", pattern, "--frames", frames, "--size", "8x8"]) == 2
+    assert not list(tmp_path.iterdir())
+
+
+def test_references_are_plain_numpy():
+    """The numpy references import no effect module and no OpenCL."""
+    import subprocess
+    import sys
+
+    code = ("import sys; import gpgpu_fx.reference.noise, gpgpu_fx.reference.cellular; "
+            "bad = [m for m in sys.modules if m.startswith(('gpgpu_fx.effects', 'pyopencl'))]; "
+            "print(bad); sys.exit(1 if bad else 0)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stdout + r.stderr

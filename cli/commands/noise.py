@@ -85,8 +85,13 @@ def run(args: argparse.Namespace) -> int:
                          f"e.g. 'out/noise.####.png', not {args.output!r}")
     try:
         frames = sorted(set(fileseq.FrameSet(args.frames)))
-    except fileseq.ParseException:
+    except (fileseq.ParseException, ValueError, IndexError):
         raise UsageError(f"--frames {args.frames!r} is not a frame range (try 1-100)") from None
+    if not frames:
+        raise UsageError(f"--frames {args.frames!r} names no frame (try 1-100)")
+    if any(int(f) != f for f in frames):
+        raise UsageError(f"--frames {args.frames!r}: frame numbers must be whole numbers (try 1-100)")
+    frames = [int(f) for f in frames]
     if frames[0] < 0:
         raise UsageError(f"moving noise starts at frame 0; --frames {args.frames!r} goes below")
     dn = DynamicNoise((h, w), args.scale, **params)

@@ -65,6 +65,8 @@ from typing import Literal, Sequence
 
 import numpy as np
 
+from .._noise_tables import (cell_offsets, cells_pair, cellular_defines, check_jitter, hash32,
+                             offset_range, seed_hash)
 from ..errors import UsageError
 from ..image import DeviceImage
 from ..registry import register
@@ -78,77 +80,8 @@ FEATURES = {"f1": 0, "f2": 1, "f2-f1": 2}
 METRICS = {"euclidean": 0, "manhattan": 1, "chebyshev": 2}
 SEARCHES = {"3x3": 0, "5x5": 1, "brute": 2, "exact": 3}
 
-_M1 = np.uint32(0x7FEB352D)
-_M2 = np.uint32(0x846CA68B)
-_GOLD = np.uint32(0x9E3779B1)
-
-
-def hash32(x: np.ndarray) -> np.ndarray:
-    """lowbias32 integer hash (uint32 in, uint32 out); the kernels' ``gfx_hash32`` (clkernels/common.h)."""
-    x = np.asarray(x, dtype=np.uint32)
-    with np.errstate(over="ignore"):
-        x = x ^ (x >> np.uint32(16))
-        x = x * _M1
-        x = x ^ (x >> np.uint32(15))
-        x = x * _M2
-        x = x ^ (x >> np.uint32(16))
-    return x
-
-
-def seed_hash(seed: int) -> np.uint32:
-    """The per-texture hash the kernel offsets row hashes with."""
-    return np.uint32(hash32(np.uint32(int(seed) & 0xFFFFFFFF)))
-
-
-def _offset(h: np.ndarray, jit: np.float32) -> np.ndarray:
-    u = (h >> np.uint32(8)).astype(np.int32).astype(np.float32) * np.float32(2.0**-24)
-    return np.float32(0.5) + jit * (u - np.float32(0.5))  # two roundings, like the kernel
-
-
-def _cells(cells) -> tuple[int, int]:
-    if isinstance(cells, (int, np.integer)):
-        cx = cy = int(cells)
-    else:
-        try:
-            cx, cy = (int(c) for c in cells)
-        except (TypeError, ValueError):
-            raise UsageError(f"cells must be an int or (cells_x, cells_y), got {cells!r}") from None
-    if cx < 1 or cy < 1:
-        raise UsageError(f"cells must be >= 1, got ({cx}, {cy})")
-    if cx > 2**20 or cy > 2**20:
-        raise UsageError(f"at most 2^20 cells per axis, got ({cx}, {cy})")
-    return cx, cy
-
-
-def _jitter(jitter: float) -> np.float32:
-    j = float(jitter)
-    if not 0.0 <= j <= 1.0:
-        raise UsageError(f"jitter must be in [0, 1] (a fraction of a cell), got {jitter}")
-    return np.float32(j)
-
-
-def cell_offsets(cells, jitter: float = 1.0, seed: int = 0, ix=None, iy=None) -> np.ndarray:
-    """Float32 offsets ``o`` in [0, 1)^2 of the points of cells (ix, iy) (wrapped indices;
-    all cells, row-major, when omitted), bit-identical to the kernel's."""
-    cx, cy = _cells(cells)
-    jit = _jitter(jitter)
-    if ix is None:
-        iy, ix = np.divmod(np.arange(cx * cy, dtype=np.int64), cx)
-    ix = np.asarray(ix).astype(np.int64).astype(np.uint32)
-    iy = np.asarray(iy).astype(np.int64).astype(np.uint32)
-    with np.errstate(over="ignore"):
-        h = hash32(ix + hash32(iy + seed_hash(seed)))
-        hy = h * _GOLD
-    return np.stack([_offset(h, jit), _offset(hy, jit)], axis=-1)
-
-
-def offset_range(jitter: float) -> tuple[np.float32, np.float32]:
-    """The exact smallest and largest offset the hash can give (u = 0 and u = 1 - 2^-24);
-    rounding is monotone in u, so every point lies in [omin, omax]^2 of its cell."""
-    jit = _jitter(jitter)
-    u = np.array([0, 0xFFFFFF00], dtype=np.uint32)
-    lo, hi = _offset(u, jit)
-    return np.float32(lo), np.float32(hi)
+_cells = cells_pair
+_jitter = check_jitter
 
 
 def cellular_points(cells, jitter: float = 1.0, seed: int = 0) -> np.ndarray:
@@ -182,7 +115,7 @@ def _options(feature: str, metric: str, search: str, tileable: bool) -> str:
     # correctly rounded sqrt/divide (already so on CPUs) keep other devices bit-exact
     # with the numpy reference
     return (f"-DFEATURE={FEATURES[feature]} -DMETRIC={METRICS[metric]} "
-            f"-DSEARCH={SEARCHES[search]} -DTILE={int(bool(tileable))} "
+            f"-DSEARCH={SEARCHES[search]} -DTILE={int(bool(tileable))} {cellular_defines()} "
             "-cl-fp32-correctly-rounded-divide-sqrt")
 
 

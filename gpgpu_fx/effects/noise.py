@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import weakref
 from typing import NamedTuple, Sequence
@@ -23,7 +24,8 @@ import numpy as np
 
 from ..errors import UsageError
 from ..image import DeviceImage
-from ..reference.noise import PERIOD, octaves_plan, permutation, static_table, table_fields
+from .._noise_tables import (PERIOD, noise_defines, octaves_plan, permutation, static_table,
+                             table_fields)
 from ..registry import register
 from ..runtime import Device, chunk_grid, cl, get_device
 
@@ -58,7 +60,7 @@ def _perm_buffer(dev: Device, seed: int) -> "cl.Buffer":
 
 
 def _kernel(dev: Device, name: str) -> "cl.Kernel":
-    return dev.kernel(_CL, name, "-DGFX_FP64" if dev.info.fp64 else "")
+    return dev.kernel(_CL, name, noise_defines() + (" -DGFX_FP64" if dev.info.fp64 else ""))
 
 
 # -- improved noise at arbitrary points -----------------------------------------------------
@@ -72,6 +74,7 @@ def _resolve_precision(precision: str, dev: Device) -> str:
     return precision
 
 
+IMPROVED_LIMIT = 2.0**62  # |coordinate| below which the double lattice split is exact
 _SPLIT_BLOCK = 1 << 16  # elements per block: the temporaries stay in cache
 
 
@@ -153,8 +156,9 @@ def improved_noise(x, y, z, precision: str = "auto", device: Device | None = Non
     xs, ys, zs = (a.reshape(-1) for a in (bx, by, bz))
     n = xs.size
     # min/max propagate NaN and reach any inf: two fast reductions instead of a mask
-    if n and not all(np.isfinite(a.min()) and np.isfinite(a.max()) for a in (xs, ys, zs)):
-        raise UsageError("improved_noise coordinates must be finite")
+    if n and not all(-IMPROVED_LIMIT < a.min() and a.max() < IMPROVED_LIMIT for a in (xs, ys, zs)):
+        raise UsageError("improved_noise coordinates must be finite with |value| < 2**62 "
+                         "(the lattice split is exact only there)")
     if n == 0:
         out = np.empty(0, np.float64 if prec == "double" else np.float32)
     elif prec == "double":
@@ -186,12 +190,42 @@ def _check_shape(shape) -> tuple[int, int]:
 
 
 def _check_params(scale: float, octaves: int, lacunarity: float, gain: float) -> None:
-    if not scale > 0:
-        raise UsageError(f"scale (pixels per lattice cell) must be > 0, got {scale}")
-    if not 1 <= int(octaves) <= MAX_OCTAVES:
-        raise UsageError(f"octaves must be 1..{MAX_OCTAVES}, got {octaves}")
-    if not lacunarity > 0 or not gain > 0:
-        raise UsageError(f"lacunarity and gain must be > 0, got {lacunarity}, {gain}")
+    for name, v in (("scale (pixels per lattice cell)", scale), ("lacunarity", lacunarity),
+                    ("gain", gain)):
+        try:
+            ok = math.isfinite(float(v)) and float(v) > 0
+        except (TypeError, ValueError, OverflowError):
+            ok = False
+        if not ok:
+            raise UsageError(f"{name} must be a finite number > 0, got {v!r}")
+    if not isinstance(octaves, (int, np.integer)) or not 1 <= int(octaves) <= MAX_OCTAVES:
+        raise UsageError(f"octaves must be a whole number 1..{MAX_OCTAVES}, got {octaves!r}")
+
+
+# float32 coordinates hold no fraction beyond this (pixel centres and lattice points alike)
+MAX_COORD = float(2**24)
+
+
+def _check_plan(shape, plan: list, offset) -> tuple[float, float]:
+    """The offset as floats; UsageError when it, or a lattice coordinate some octave of the
+    plan reaches, is not finite or lies beyond float32's whole-number range."""
+    try:
+        ox, oy = (float(v) for v in offset)
+    except (TypeError, ValueError, OverflowError):
+        raise UsageError(f"offset must be (x, y) numbers, got {offset!r}") from None
+    if not (math.isfinite(ox) and math.isfinite(oy)):
+        raise UsageError(f"offset must be finite, got ({ox}, {oy})")
+    extent = max(abs(ox), abs(oy)) + max(shape) + 1.0
+    if extent >= MAX_COORD:
+        raise UsageError(f"offset ({ox:g}, {oy:g}) is too far out: pixel coordinates must stay "
+                         f"below 2^24 (float32); tile nearer the origin")
+    for fx, fy, amp, _, _ in plan:
+        top = max(fx, fy) * extent
+        if not (math.isfinite(top) and math.isfinite(amp)) or top >= MAX_COORD:
+            raise UsageError("the finest octave reaches lattice coordinates beyond 2^24 (float32 "
+                             "keeps no fraction there): use a larger scale, fewer octaves or a "
+                             "smaller lacunarity or offset")
+    return ox, oy
 
 
 def _row_grid(h: int, w: int, dev: Device) -> tuple[tuple[int], tuple[int], int]:
@@ -205,8 +239,8 @@ def _row_grid(h: int, w: int, dev: Device) -> tuple[tuple[int], tuple[int], int]
 
 
 # Below this many pixels per lattice cell the cell-by-cell walk costs more than gathering
-# a block's column coefficients first (PoCL, 1080p: at 8 px/cell the cell walk took 10.3 ms,
-# the block walk 4.4; at 16 px 3.6 vs 7.4). Both kernels give the same value per pixel.
+# a block's column coefficients first (docs/pocl.md, "Noise and cellular"). Both kernels
+# give the same value per pixel.
 RUN_MIN_PIXELS = 12.0
 
 
@@ -216,7 +250,7 @@ def _walk(prefix: str, freq: float) -> str:
 
 def _noise2_image(dev: Device, shape, perm_buf, table_buf, plan: list, offset,
                   to_device: bool):
-    """Run one launch per octave of the plan (``reference.noise.octaves_plan`` rows)."""
+    """Run one launch per octave of the plan (``octaves_plan`` rows)."""
     h, w = shape
     out = DeviceImage.empty((h, w), np.float32, dev, host_backed=not to_device)
     gsz, lsz, seg = _row_grid(h, w, dev)
@@ -278,7 +312,9 @@ def perlin(
     shape = _check_shape(shape)
     _check_params(scale, octaves, lacunarity, gain)
     dev = device or get_device()
-    plan = octaves_plan(shape, scale, int(octaves), lacunarity, gain, tileable)
+    plan = octaves_plan(shape, float(scale), int(octaves), float(lacunarity), float(gain),
+                        tileable)
+    offset = _check_plan(shape, plan, offset)
     table = _cached(dev, ("static_table",), lambda: static_table().astype(np.uint32))
     return _noise2_image(dev, shape, _perm_buffer(dev, seed), table, plan, offset, to_device)
 
@@ -316,6 +352,9 @@ def improved_noise_slice(shape: tuple[int, int], scale: float, z: float,
     """
     h, w = _check_shape(shape)
     _check_params(scale, 1, 1.0, 1.0)
+    offset = _check_plan((h, w), [(1.0 / scale, 1.0 / scale, 1.0, 0, 0)], offset)
+    if not (math.isfinite(float(z)) and abs(float(z)) < 2.0**62):
+        raise UsageError(f"z must be finite and |z| < 2**62, got {z!r}")
     dev = device or get_device()
     fz = float(np.floor(z))
     out = DeviceImage.empty((h, w), np.float32, dev, host_backed=not to_device)
@@ -370,8 +409,9 @@ class DynamicNoise:
         _check_params(scale, octaves, lacunarity, gain)
         self.device = device or get_device()
         self.seed = int(seed)
-        self.offset = (float(offset[0]), float(offset[1]))
-        self._plan = octaves_plan(self.shape, scale, int(octaves), lacunarity, gain, tileable)
+        self._plan = octaves_plan(self.shape, float(scale), int(octaves), float(lacunarity),
+                                  float(gain), tileable)
+        self.offset = _check_plan(self.shape, self._plan, offset)
         self._perm = _perm_buffer(self.device, self.seed)
         # the article's byte per entry, held in a 32-bit word (see noise.cl)
         self._table = cl.Buffer(self.device.context, cl.mem_flags.READ_WRITE, 256 * 4)

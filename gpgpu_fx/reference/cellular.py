@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..effects.cellular import _cells, cell_offsets
+from .._noise_tables import cell_offsets, cells_pair as _cells
 
 _F32 = np.float32
 
