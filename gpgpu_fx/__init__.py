@@ -32,6 +32,8 @@ _LAZY = {
     "DynamicNoise": "gpgpu_fx.effects.noise",
     "dynamic_noise": "gpgpu_fx.effects.noise",
     "improved_noise_slice": "gpgpu_fx.effects.noise",
+    "noise": "gpgpu_fx.effects.procedural",
+    "Noise": "gpgpu_fx.effects.procedural",
     "bounds": "gpgpu_fx.effects.bounds",
     "minmax": "gpgpu_fx.effects.bounds",
     "read_image": "gpgpu_fx.io",

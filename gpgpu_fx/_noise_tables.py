@@ -241,3 +241,165 @@ def offset_range(jitter: float) -> tuple[np.float32, np.float32]:
 def cellular_defines() -> str:
     """Build options that give clkernels/cellular.cl the constants above."""
     return f"-DCELL_GOLD={CELL_GOLD}u"
+
+
+# -- lattice noises (value, cubic value, gradient, OpenSimplex2/2S) -----------------------
+# Lattice point (X, Y) of an octave with seed mix sm hashes as
+# lowbias32(sm ^ X * LATTICE_PRIME_X ^ Y * LATTICE_PRIME_Y) (uint32 arithmetic); its top
+# GRAD_BITS bits pick a gradient, the whole word read as int32 / 2^31 is its value.
+LATTICE_PRIME_X = 0x8DA6B343
+LATTICE_PRIME_Y = 0xD8163841
+# The two components of a warp vector use the octave's seed mix xor these.
+WARP_MIX_X = 0x68E31DA4
+WARP_MIX_Y = 0xB5297A4D
+GRAD_BITS = 6
+N_GRAD = 1 << GRAD_BITS
+# Simplex skew of the triangular lattice (Perlin, Gustavson): F2 = (sqrt 3 - 1) / 2 maps a
+# point to the skewed lattice, G2 = (3 - sqrt 3) / 6 back.
+SKEW_F2 = float((np.sqrt(3.0) - 1.0) / 2.0)
+SKEW_G2 = float((3.0 - np.sqrt(3.0)) / 6.0)
+# Squared kernel radii: OpenSimplex2 (K.jpg) 1/2, the triangle's height squared, so only the
+# three vertices of a point's triangle reach it; OpenSimplex2S 2/3, smoother, four vertices.
+OS2_R2 = 0.5
+OS2S_R2 = 2.0 / 3.0
+
+
+def gradients2() -> np.ndarray:
+    """The N_GRAD unit gradients, evenly spaced in angle from half a step off the axes
+    (N_GRAD x 2 float32): the kernel's table."""
+    a = (np.arange(N_GRAD) + 0.5) * (2.0 * np.pi / N_GRAD)
+    return np.stack([np.cos(a), np.sin(a)], axis=-1).astype(np.float32)
+
+
+def seed_mix(seed) -> np.ndarray:
+    """The seed mix of an octave seed (uint32): lowbias32 of the seed."""
+    return hash32(np.asarray(np.int64(seed) & 0xFFFFFFFF, dtype=np.uint32))
+
+
+def lattice_hash(sm, X, Y) -> np.ndarray:
+    """The uint32 hash of integer lattice points (X, Y) (arrays) for seed mix ``sm``."""
+    xs = np.asarray(X, dtype=np.int64).astype(np.uint32)
+    ys = np.asarray(Y, dtype=np.int64).astype(np.uint32)
+    with np.errstate(over="ignore"):
+        h = (np.uint32(sm) ^ (xs * np.uint32(LATTICE_PRIME_X))
+             ^ (ys * np.uint32(LATTICE_PRIME_Y)))
+    return hash32(h)
+
+
+def _simplex_bound(r2: float, n: int = 201) -> float:
+    """max over points of sum_v max(r2 - |d_v|^2, 0)^4 |d_v| over lattice vertices v: the
+    largest |noise| any choice of unit gradients gives (each vertex's best gradient is
+    along d_v). Dense grid over the skewed cell, then Nelder-Mead from the best point."""
+    from scipy.optimize import minimize
+
+    verts = [(i, j) for i in range(-1, 3) for j in range(-1, 3)]
+
+    def f(xi, yi):
+        t = (xi + yi) * SKEW_G2
+        x0, y0 = xi - t, yi - t
+        tot = 0.0
+        for i, j in verts:
+            vx = x0 - (i - (i + j) * SKEW_G2)
+            vy = y0 - (j - (i + j) * SKEW_G2)
+            d2 = vx * vx + vy * vy
+            tot = tot + np.maximum(r2 - d2, 0.0) ** 4 * np.sqrt(d2)
+        return tot
+
+    g = np.linspace(0.0, 1.0, n)
+    gx, gy = np.meshgrid(g, g)
+    b = f(gx, gy)
+    j, i = np.unravel_index(np.argmax(b), b.shape)
+    res = minimize(lambda p: -f(p[0], p[1]), [gx[j, i], gy[j, i]], method="Nelder-Mead",
+                   options={"xatol": 1e-12, "fatol": 1e-16})
+    return float(max(-res.fun, b.max()))
+
+
+def _quintic(t):
+    return t * t * t * (t * (t * 6 - 15) + 10)
+
+
+def _gradient_bound(n: int = 201) -> float:
+    """max over the unit cell of sum_c w_c |d_c| (quintic corner weights w_c, d_c the
+    offset to corner c): the largest |gradient noise| for unit gradients."""
+    from scipy.optimize import minimize
+
+    def f(x, y):
+        u, v = _quintic(x), _quintic(y)
+        return ((1 - u) * (1 - v) * np.hypot(x, y) + u * (1 - v) * np.hypot(x - 1, y)
+                + (1 - u) * v * np.hypot(x, y - 1) + u * v * np.hypot(x - 1, y - 1))
+
+    g = np.linspace(0.0, 1.0, n)
+    gx, gy = np.meshgrid(g, g)
+    b = f(gx, gy)
+    j, i = np.unravel_index(np.argmax(b), b.shape)
+    res = minimize(lambda p: -f(p[0], p[1]), [gx[j, i], gy[j, i]], method="Nelder-Mead",
+                   options={"xatol": 1e-12, "fatol": 1e-16})
+    return float(max(-res.fun, b.max()))
+
+
+# the cubic value weights (-t^3 + 2t^2 - t, t^3 - 2t^2 + 1, -t^3 + t^2 + t, t^3 - t^2) have
+# sum |w| <= 3/2, reached at t = 1/2; the 2D tensor product at most 9/4
+CUBIC_BOUND = 2.25
+
+
+def lattice_bounds() -> dict[str, float]:
+    """Bound of |raw noise| per lattice type: the output is raw / bound, so in [-1, 1]."""
+    global _BOUNDS
+    if _BOUNDS is None:
+        _BOUNDS = {"value": 1.0, "value_cubic": CUBIC_BOUND, "perlin": _gradient_bound(),
+                   "opensimplex2": _simplex_bound(OS2_R2),
+                   "opensimplex2s": _simplex_bound(OS2S_R2)}
+    return dict(_BOUNDS)
+
+
+_BOUNDS: dict[str, float] | None = None
+LATTICE_TYPES = ("value", "value_cubic", "perlin", "opensimplex2", "opensimplex2s")
+FRACTALS = ("none", "fbm", "ridged", "pingpong")
+WARPS = ("none", "single", "progressive", "independent")
+
+
+def lattice_plan(shape, frequency: float, octaves: int, lacunarity: float,
+                 tileable: bool) -> list[tuple[float, float, int, int]]:
+    """Per octave (freq_x, freq_y, period_x, period_y): lattice units per coordinate unit
+    (pixel) and the lattice wrap (0: none). Octave o has frequency frequency * lacunarity**o;
+    tileable rounds it to a whole number of cells across the image, at least 1."""
+    h, w = shape
+    plan = []
+    for o in range(octaves):
+        with np.errstate(over="ignore"):
+            f = float(np.float64(frequency) * np.float64(lacunarity) ** o)
+        if tileable:
+            px = max(1, int(round(w * f))) if np.isfinite(f) else 0
+            py = max(1, int(round(h * f))) if np.isfinite(f) else 0
+            plan.append((px / w, py / h, px, py))
+        else:
+            plan.append((f, f, 0, 0))
+    return plan
+
+
+def fractal_bounding(octaves: int, gain: float) -> float:
+    """1 / (1 + |g| + |g|^2 + ...): octave weights that sum to 1 (FastNoise Lite's
+    fractal bounding)."""
+    g = abs(float(gain))
+    with np.errstate(over="ignore"):
+        total = float(np.sum(np.float64(g) ** np.arange(octaves)))
+    return 1.0 / total
+
+
+def procedural_defines(ntype: str, wtype: str, fractal: str, warp: str, tileable: bool) -> str:
+    """Build options of clkernels/procedural.cl: the variant and the shared constants."""
+    b = lattice_bounds()
+    c = {
+        "NTYPE": LATTICE_TYPES.index(ntype), "WTYPE": LATTICE_TYPES.index(wtype),
+        "FRACTAL": FRACTALS.index(fractal), "WARP": WARPS.index(warp), "TILE": int(tileable),
+        "LATTICE_PRIME_X": f"{LATTICE_PRIME_X}u", "LATTICE_PRIME_Y": f"{LATTICE_PRIME_Y}u",
+        "WARP_MIX_X": f"{WARP_MIX_X}u", "WARP_MIX_Y": f"{WARP_MIX_Y}u",
+        "GRAD_BITS": GRAD_BITS, "N_GRAD": N_GRAD,
+        "SKEW_F2": f"{SKEW_F2!r}f", "SKEW_G2": f"{SKEW_G2!r}f",
+        "OS2_R2": f"{OS2_R2!r}f", "OS2S_R2": f"{OS2S_R2!r}f",
+        "INV_BOUND_PERLIN": f"{1.0 / b['perlin']!r}f",
+        "INV_BOUND_OS2": f"{1.0 / b['opensimplex2']!r}f",
+        "INV_BOUND_OS2S": f"{1.0 / b['opensimplex2s']!r}f",
+        "INV_BOUND_CUBIC": f"{1.0 / b['value_cubic']!r}f",
+    }
+    return " ".join(f"-D{k}={v}" for k, v in c.items())
