@@ -48,6 +48,13 @@ GFX_INLINE float metric(float dx, float dy) { return MAXF(gfx_fabsf(dx), gfx_fab
 
 // Keep the two smallest distances without branches: f2 = min(f2, max(f1, d)).
 #define CONSIDER(d, f1, f2) { float d_ = (d); f2 = MINF(f2, MAXF(f1, d_)); f1 = MINF(f1, d_); }
+// The cell-value feature also keeps the hash of the nearest point (first found on ties).
+#if FEATURE == 6
+#define CONSIDER_H(d, h, f1, f2, h1)                                                     \
+    { float dh_ = (d); h1 = dh_ < f1 ? (h) : h1; CONSIDER(dh_, f1, f2) }
+#else
+#define CONSIDER_H(d, h, f1, f2, h1) CONSIDER(d, f1, f2)
+#endif
 
 // Exact modulo for the rare paths (ring search, brute force); the vectorised 3x3/5x5 path
 // uses wrap_near, two conditional steps (exact for x in [-2n, 3n)).
@@ -64,15 +71,6 @@ GFX_INLINE int wrap_near(int x, int n) {
 #define WRAP_NEAR(x, n) (x)
 #define WRAP_MOD(x, n) (x)
 #endif
-
-// Distance of the sample (fx, fy) to one cell (d = cell offset) of the neighbourhood.
-GFX_INLINE float cell_dist(int dx_c, int dy_c, int cx, int cy, float fx, float fy, uint seedh,
-                       float jit) {
-    uint h = col_hash(cx, row_hash(cy, seedh));
-    float dx = ((float)dx_c + off_x(h, jit)) - fx;
-    float dy = ((float)dy_c + off_y(h, jit)) - fy;
-    return metric(dx, dy);
-}
 
 // Lower bound of the distance from (fx, fy) to any point of cell offset (dcx, dcy): the
 // points lie in [omin, omax]^2 of their cell (the exact extremes of o, passed by the host),
@@ -99,8 +97,9 @@ GFX_INLINE float ring_bound(int r, float fx, float fy, float omin, float omax) {
 
 // The fixed (2 RAD + 1)^2 neighbourhood, branch-free so the per-work-item loop vectorises.
 GFX_INLINE float2 search_box(int ci, int cj, float fx, float fy, int ncx, int ncy, uint seedh,
-                         float jit) {
+                             float jit, uint* hp) {
     float f1 = INFINITY, f2 = INFINITY;
+    uint h1 = 0;
     int cxs[2 * RAD + 1];
     // fully unrolled: LLVM vectorises only innermost loops, which must be the sample loop
 #pragma unroll
@@ -113,17 +112,19 @@ GFX_INLINE float2 search_box(int ci, int cj, float fx, float fy, int ncx, int nc
             uint h = col_hash(cxs[di + RAD], rh);
             float dx = ((float)di + off_x(h, jit)) - fx;
             float dy = ((float)dj + off_y(h, jit)) - fy;
-            CONSIDER(metric(dx, dy), f1, f2);
+            CONSIDER_H(metric(dx, dy), h, f1, f2, h1);
         }
     }
+    *hp = h1;
     return (float2)(f1, f2);
 }
 
 // Every point of the domain (plus a 3-cell margin that holds every point a sample's F2
 // can come from; see gpgpu_fx/effects/cellular.py): the article's O(n m) baseline.
 GFX_INLINE float2 search_brute(int ci, int cj, float fx, float fy, int ncx, int ncy, uint seedh,
-                           float jit) {
+                               float jit, uint* hp) {
     float f1 = INFINITY, f2 = INFINITY;
+    uint h1 = 0;
     int x0 = MINI(ci, 0) - 3, x1 = MAXI(ci, ncx - 1) + 3;
     int y0 = MINI(cj, 0) - 3, y1 = MAXI(cj, ncy - 1) + 3;
     for (int y = y0; y <= y1; y++) {
@@ -132,13 +133,14 @@ GFX_INLINE float2 search_brute(int ci, int cj, float fx, float fy, int ncx, int 
             uint h = col_hash(WRAP_MOD(x, ncx), rh);
             float dx = ((float)(x - ci) + off_x(h, jit)) - fx;
             float dy = ((float)(y - cj) + off_y(h, jit)) - fy;
-            CONSIDER(metric(dx, dy), f1, f2);
+            CONSIDER_H(metric(dx, dy), h, f1, f2, h1);
         }
     }
+    *hp = h1;
     return (float2)(f1, f2);
 }
 
-#if FEATURE == 0
+#if FEATURE == 0 || FEATURE == 6
 #define TARGET(f1, f2) (f1)
 #else
 #define TARGET(f1, f2) (f2)
@@ -149,24 +151,32 @@ GFX_INLINE float2 search_brute(int ci, int cj, float fx, float fy, int ncx, int 
 // Terminates: with jitter <= 1, F2 < 1.81 (euclidean), 2.5 (manhattan), 1.5 (chebyshev),
 // so r <= 3 always; the cap only guards against bad input.
 GFX_INLINE float2 search_rings(float2 f, int ci, int cj, float fx, float fy, int ncx, int ncy,
-                           uint seedh, float jit, float omin, float omax) {
+                               uint seedh, float jit, float omin, float omax, uint* hp) {
     float f1 = f.x, f2 = f.y;
+    uint h1 = *hp;
     for (int r = 2; r <= 8; r++) {
         if (ring_bound(r, fx, fy, omin, omax) >= TARGET(f1, f2)) break;
         for (int dj = -r; dj <= r; dj++) {
             int step = (dj == -r || dj == r) ? 1 : 2 * r;  // full top/bottom rows, else sides
             for (int di = -r; di <= r; di += step) {
                 if (cell_bound(di, dj, fx, fy, omin, omax) >= TARGET(f1, f2)) continue;
-                float d = cell_dist(di, dj, WRAP_MOD(ci + di, ncx), WRAP_MOD(cj + dj, ncy),
-                                    fx, fy, seedh, jit);
-                CONSIDER(d, f1, f2);
+                uint h = col_hash(WRAP_MOD(ci + di, ncx), row_hash(WRAP_MOD(cj + dj, ncy), seedh));
+                float d = metric(((float)di + off_x(h, jit)) - fx, ((float)dj + off_y(h, jit)) - fy);
+                CONSIDER_H(d, h, f1, f2, h1);
             }
         }
     }
+    *hp = h1;
     return (float2)(f1, f2);
 }
 
-GFX_INLINE float feature_of(float2 f) {
+// A cell's random value in [-1, 1) from its point hash (gpgpu_fx._noise_tables.cell_value).
+GFX_INLINE float cell_value(uint h) {
+    return (float)(int)(gfx_hash32(h ^ CELL_GOLD) >> 8) * 0x1p-23f - 1.0f;
+}
+
+// FEATURE: 0 f1, 1 f2, 2 f2 - f1, 3 f1 + f2, 4 f1 f2, 5 f1 / f2, 6 the nearest cell's value.
+GFX_INLINE float feature_of(float2 f, uint h1) {
 #if METRIC == 0
     float f1 = gfx_sqrt(f.x), f2 = gfx_sqrt(f.y);
 #else
@@ -176,8 +186,16 @@ GFX_INLINE float feature_of(float2 f) {
     return f1;
 #elif FEATURE == 1
     return f2;
-#else
+#elif FEATURE == 2
     return f2 - f1;
+#elif FEATURE == 3
+    return f1 + f2;
+#elif FEATURE == 4
+    return f1 * f2;
+#elif FEATURE == 5
+    return f2 > 0.0f ? f1 / f2 : 0.0f;
+#else
+    return cell_value(h1);
 #endif
 }
 
@@ -194,9 +212,9 @@ GFX_INLINE float feature_of(float2 f) {
 #define GRID_Y(j) (((float)(j) + 0.5f) * sy)
 
 #if SEARCH == 2
-#define SEARCH_FIRST(ci, cj, fx, fy) search_brute(ci, cj, fx, fy, ncx, ncy, seedh, jit)
+#define SEARCH_FIRST(ci, cj, fx, fy, hp) search_brute(ci, cj, fx, fy, ncx, ncy, seedh, jit, hp)
 #else
-#define SEARCH_FIRST(ci, cj, fx, fy) search_box(ci, cj, fx, fy, ncx, ncy, seedh, jit)
+#define SEARCH_FIRST(ci, cj, fx, fy, hp) search_box(ci, cj, fx, fy, ncx, ncy, seedh, jit, hp)
 #endif
 
 // One body for both sample sources: POS(k) gives the sample position of element k.
@@ -214,26 +232,31 @@ GFX_INLINE float feature_of(float2 f) {
     for (int k = s; k < e; k++) {                                                 \
         float px = POS_X(k), py = POS_Y(k);                                       \
         SPLIT(px, py, ci, cj, fx, fy)                                             \
-        float2 f = SEARCH_FIRST(ci, cj, fx, fy);                                  \
+        uint h1 = 0;                                                              \
+        float2 f = SEARCH_FIRST(ci, cj, fx, fy, &h1);                             \
         int need = ring_bound(2, fx, fy, omin, omax) < TARGET(f.x, f.y);          \
         any |= need;                                                              \
-        out[base + k] = need ? f.x : feature_of(f);                               \
+        out[base + k] = need ? f.x : feature_of(f, h1);                           \
         scratch[base + k] = need ? -f.y : f.y;                                    \
     }                                                                             \
     if (any) for (int k = s; k < e; k++) {                                        \
         if (as_int(scratch[base + k]) >= 0) continue;                             \
         float px = POS_X(k), py = POS_Y(k);                                       \
         SPLIT(px, py, ci, cj, fx, fy)                                             \
+        uint h1 = 0;                                                              \
         float2 f = (float2)(out[base + k], -scratch[base + k]);                   \
-        f = search_rings(f, ci, cj, fx, fy, ncx, ncy, seedh, jit, omin, omax);    \
-        out[base + k] = feature_of(f);                                            \
+        if (FEATURE == 6) f = SEARCH_FIRST(ci, cj, fx, fy, &h1);                  \
+        f = search_rings(f, ci, cj, fx, fy, ncx, ncy, seedh, jit, omin, omax, &h1); \
+        out[base + k] = feature_of(f, h1);                                        \
     }
 #else
 #define BODY(POS_X, POS_Y)                                                        \
     for (int k = s; k < e; k++) {                                                 \
         float px = POS_X(k), py = POS_Y(k);                                       \
         SPLIT(px, py, ci, cj, fx, fy)                                             \
-        out[base + k] = feature_of(SEARCH_FIRST(ci, cj, fx, fy));                 \
+        uint h1 = 0;                                                              \
+        float2 f = SEARCH_FIRST(ci, cj, fx, fy, &h1);                             \
+        out[base + k] = feature_of(f, h1);                                        \
     }
 #endif
 
@@ -298,4 +321,164 @@ __kernel void cellular_normalize(__global float* restrict v, __global const floa
     } else {
         for (int k = s; k < e; k++) v[k] = 0.0f;
     }
+}
+
+// -- 3D cellular ---------------------------------------------------------------------------
+// The point of cell (cx, cy, cz) comes from h = hash(cx + hash(cy + hash(cz + seed hash))):
+// offsets off_x(h), off_y(h) and, for z, the same from hash(h). The same two passes as 2D:
+// the fixed (2 RAD + 1)^3 box, then (exact) shells r = 2, 3, ... while a shell can hold a
+// closer point.
+GFX_INLINE uint cell_hash3(int cx, int cy, int cz, uint seedh) {
+    return gfx_hash32((uint)cx + gfx_hash32((uint)cy + gfx_hash32((uint)cz + seedh)));
+}
+GFX_INLINE float off_z(uint h, float jit) { return 0.5f + jit * (unit24(gfx_hash32(h)) - 0.5f); }
+
+#if METRIC == 0
+GFX_INLINE float metric3(float dx, float dy, float dz) { return dx * dx + dy * dy + dz * dz; }
+#elif METRIC == 1
+GFX_INLINE float metric3(float dx, float dy, float dz) {
+    return gfx_fabsf(dx) + gfx_fabsf(dy) + gfx_fabsf(dz);
+}
+#else
+GFX_INLINE float metric3(float dx, float dy, float dz) {
+    return MAXF(MAXF(gfx_fabsf(dx), gfx_fabsf(dy)), gfx_fabsf(dz));
+}
+#endif
+
+#define DIST3(h, di, dj, dk)                                                            \
+    metric3(((float)(di) + off_x(h, jit)) - fx, ((float)(dj) + off_y(h, jit)) - fy,     \
+            ((float)(dk) + off_z(h, jit)) - fz)
+
+GFX_INLINE float2 search3_box(int ci, int cj, int ck, float fx, float fy, float fz, int ncx,
+                              int ncy, int ncz, uint seedh, float jit, uint* hp) {
+    float f1 = INFINITY, f2 = INFINITY;
+    uint h1 = 0;
+#pragma unroll
+    for (int dk = -RAD; dk <= RAD; dk++) {
+        uint zh = gfx_hash32((uint)WRAP_NEAR(ck + dk, ncz) + seedh);
+#pragma unroll
+        for (int dj = -RAD; dj <= RAD; dj++) {
+            uint yh = gfx_hash32((uint)WRAP_NEAR(cj + dj, ncy) + zh);
+#pragma unroll
+            for (int di = -RAD; di <= RAD; di++) {
+                uint h = gfx_hash32((uint)WRAP_NEAR(ci + di, ncx) + yh);
+                CONSIDER_H(DIST3(h, di, dj, dk), h, f1, f2, h1);
+            }
+        }
+    }
+    *hp = h1;
+    return (float2)(f1, f2);
+}
+
+// Every point of the domain plus a 4-cell margin (manhattan F2 in 3D can come from ring 4).
+GFX_INLINE float2 search3_brute(int ci, int cj, int ck, float fx, float fy, float fz, int ncx,
+                                int ncy, int ncz, uint seedh, float jit, uint* hp) {
+    float f1 = INFINITY, f2 = INFINITY;
+    uint h1 = 0;
+    for (int z = MINI(ck, 0) - 4; z <= MAXI(ck, ncz - 1) + 4; z++) {
+        uint zh = gfx_hash32((uint)WRAP_MOD(z, ncz) + seedh);
+        for (int y = MINI(cj, 0) - 4; y <= MAXI(cj, ncy - 1) + 4; y++) {
+            uint yh = gfx_hash32((uint)WRAP_MOD(y, ncy) + zh);
+            for (int x = MINI(ci, 0) - 4; x <= MAXI(ci, ncx - 1) + 4; x++) {
+                uint h = gfx_hash32((uint)WRAP_MOD(x, ncx) + yh);
+                CONSIDER_H(DIST3(h, x - ci, y - cj, z - ck), h, f1, f2, h1);
+            }
+        }
+    }
+    *hp = h1;
+    return (float2)(f1, f2);
+}
+
+// Lower bounds, as in 2D: per axis the gap from the sample to the cell's [omin, omax] box.
+GFX_INLINE float axis_gap(int d, float f, float omin, float omax) {
+    return MAXF(MAXF(((float)d + omin) - f, f - ((float)d + omax)), 0.0f);
+}
+GFX_INLINE float cell_bound3(int di, int dj, int dk, float fx, float fy, float fz, float omin,
+                             float omax) {
+    return metric3(axis_gap(di, fx, omin, omax), axis_gap(dj, fy, omin, omax),
+                   axis_gap(dk, fz, omin, omax));
+}
+// Shell r (max(|di|, |dj|, |dk|) == r): its nearest face.
+GFX_INLINE float shell_bound(int r, float fx, float fy, float fz, float omin, float omax) {
+    float g = MINF(MINF(((float)r + omin) - fx, fx - ((float)(-r) + omax)),
+                   MINF(((float)r + omin) - fy, fy - ((float)(-r) + omax)));
+    g = MINF(g, MINF(((float)r + omin) - fz, fz - ((float)(-r) + omax)));
+    return metric3(MAXF(g, 0.0f), 0.0f, 0.0f);
+}
+
+GFX_INLINE float2 search3_shells(float2 f, int ci, int cj, int ck, float fx, float fy, float fz,
+                                 int ncx, int ncy, int ncz, uint seedh, float jit, float omin,
+                                 float omax, uint* hp) {
+    float f1 = f.x, f2 = f.y;
+    uint h1 = *hp;
+    for (int r = 2; r <= 8; r++) {
+        if (shell_bound(r, fx, fy, fz, omin, omax) >= TARGET(f1, f2)) break;
+        for (int dk = -r; dk <= r; dk++) {
+            for (int dj = -r; dj <= r; dj++) {
+                int face = dk == -r || dk == r || dj == -r || dj == r;
+                int step = face ? 1 : 2 * r;  // faces in full, else the two x ends
+                for (int di = -r; di <= r; di += step) {
+                    if (cell_bound3(di, dj, dk, fx, fy, fz, omin, omax) >= TARGET(f1, f2))
+                        continue;
+                    uint h = cell_hash3(WRAP_MOD(ci + di, ncx), WRAP_MOD(cj + dj, ncy),
+                                        WRAP_MOD(ck + dk, ncz), seedh);
+                    CONSIDER_H(DIST3(h, di, dj, dk), h, f1, f2, h1);
+                }
+            }
+        }
+    }
+    *hp = h1;
+    return (float2)(f1, f2);
+}
+
+#if SEARCH == 2
+#define SEARCH3_FIRST(hp) search3_brute(ci, cj, ck, fx, fy, fz, ncx, ncy, ncz, seedh, jit, hp)
+#else
+#define SEARCH3_FIRST(hp) search3_box(ci, cj, ck, fx, fy, fz, ncx, ncy, ncz, seedh, jit, hp)
+#endif
+
+#define SPLIT3                                                                          \
+    float px = pos[3 * k], py = pos[3 * k + 1], pz = pos[3 * k + 2];                    \
+    float flx = gfx_floorf(px), fly = gfx_floorf(py), flz = gfx_floorf(pz);             \
+    int ci = WRAP_MOD((int)flx, ncx), cj = WRAP_MOD((int)fly, ncy);                     \
+    int ck = WRAP_MOD((int)flz, ncz);                                                   \
+    float fx = px - flx, fy = py - fly, fz = pz - flz;
+
+// n samples (x, y, z) in cell units; scratch: 1 float per sample (exact search).
+__kernel void cellular3_points_eval(__global const float* restrict pos,
+                                    __global float* restrict out,
+                                    __global float* restrict scratch, int n, int chunk, int ncx,
+                                    int ncy, int ncz, uint seedh, float jit, float omin,
+                                    float omax) {
+    int s = get_global_id(0) * chunk;
+    if (s >= n) return;
+    int e = MINI(s + chunk, n);
+#if SEARCH == 3
+    int any = 0;
+    for (int k = s; k < e; k++) {
+        SPLIT3
+        uint h1 = 0;
+        float2 f = SEARCH3_FIRST(&h1);
+        int need = shell_bound(2, fx, fy, fz, omin, omax) < TARGET(f.x, f.y);
+        any |= need;
+        out[k] = need ? f.x : feature_of(f, h1);
+        scratch[k] = need ? -f.y : f.y;
+    }
+    if (any) for (int k = s; k < e; k++) {
+        if (as_int(scratch[k]) >= 0) continue;
+        SPLIT3
+        uint h1 = 0;
+        float2 f = (float2)(out[k], -scratch[k]);
+        if (FEATURE == 6) f = SEARCH3_FIRST(&h1);
+        f = search3_shells(f, ci, cj, ck, fx, fy, fz, ncx, ncy, ncz, seedh, jit, omin, omax, &h1);
+        out[k] = feature_of(f, h1);
+    }
+#else
+    for (int k = s; k < e; k++) {
+        SPLIT3
+        uint h1 = 0;
+        float2 f = SEARCH3_FIRST(&h1);
+        out[k] = feature_of(f, h1);
+    }
+#endif
 }

@@ -259,3 +259,72 @@ def test_cli_cellular(tmp_path):
     assert np.array_equal(read_image(exr), cellular((16, 16), 2, normalize=False))
     assert main(["cellular", "-o", str(png), "--jitter", "2"]) == 2
     assert main(["cellular", "-o", str(png), "--raw"]) == 2
+
+
+# -- more return types and 3D cellular ----------------------------------------------------
+NEW_FEATURES = ("f1+f2", "f1*f2", "f1/f2", "cell")
+
+
+@pytest.mark.parametrize("feature", NEW_FEATURES)
+def test_new_return_types_exact_brute_and_reference(feature):
+    rng = np.random.default_rng(8)
+    s = (rng.random((100_000, 2)) * (5, 4)).astype(np.float32)
+    for metric in ("euclidean", "manhattan"):
+        b = cellular_at(s, (5, 4), feature, metric, 1.0, "brute", seed=3)
+        assert np.array_equal(cellular_at(s, (5, 4), feature, metric, 1.0, "exact", seed=3), b)
+        few = s[:3000]
+        assert np.array_equal(b[:3000], ref.cellular_at(few, (5, 4), feature, metric, 1.0, seed=3))
+
+
+def test_return_types_are_what_they_say():
+    shape, cells = (40, 56), (4, 3)
+    f1, f2 = (cellular(shape, cells, f, normalize=False, seed=5) for f in ("f1", "f2"))
+    np.testing.assert_allclose(cellular(shape, cells, "f1+f2", normalize=False, seed=5), f1 + f2,
+                               rtol=1e-6)
+    np.testing.assert_allclose(cellular(shape, cells, "f1*f2", normalize=False, seed=5), f1 * f2,
+                               rtol=1e-6)
+    np.testing.assert_allclose(cellular(shape, cells, "f1/f2", normalize=False, seed=5), f1 / f2,
+                               rtol=1e-6)
+    cell = cellular(shape, cells, "cell", normalize=False, seed=5)
+    # one value per Voronoi cell: as many distinct values as cells, in [-1, 1)
+    assert len(np.unique(cell)) == cells[0] * cells[1]
+    assert cell.min() >= -1 and cell.max() < 1
+
+
+@pytest.mark.parametrize("metric", METRICS)
+def test_exact_3d_equals_brute(metric):
+    """3D exact search at full jitter equals brute force bit for bit (the benchmark checks
+    10^6 samples); 3x3x3 does not where it cannot be exact (teeth)."""
+    rng = np.random.default_rng(11)
+    s = (rng.random((60_000, 3)) * 4).astype(np.float32)
+    wrong_box = 0
+    for feature in ("f1", "f2", "cell"):
+        b = gpgpu_fx.effects.cellular.cellular3_at(s, 4, feature, metric, 1.0, "brute", seed=2)
+        e = gpgpu_fx.effects.cellular.cellular3_at(s, 4, feature, metric, 1.0, "exact", seed=2)
+        assert np.array_equal(e, b), (metric, feature, int((e != b).sum()))
+        box = gpgpu_fx.effects.cellular.cellular3_at(s, 4, feature, metric, 1.0, "3x3", seed=2)
+        wrong_box += int((box != b).sum())
+    if metric == "manhattan":
+        assert wrong_box > 0
+
+
+def test_3d_brute_matches_numpy_reference_and_tiles():
+    from gpgpu_fx.effects.cellular import cellular3_at, cellular_volume
+
+    rng = np.random.default_rng(12)
+    s = (rng.random((2000, 3)) * (3, 4, 2)).astype(np.float32)
+    for metric in METRICS:
+        for feature in ("f1", "f2-f1", "cell"):
+            got = cellular3_at(s, (3, 4, 2), feature, metric, 0.8, "brute", seed=6)
+            want = ref.cellular3_at(s, (3, 4, 2), feature, metric, 0.8, seed=6)
+            assert np.array_equal(got, want), (metric, feature)
+    # samples on a 2^-10 grid: shifting them by a period is exact, so the wrap is bit-exact
+    q = (np.round(s * 1024) / 1024).astype(np.float32)
+    moved = cellular3_at(q + np.array([3, -4, 6], np.float32), (3, 4, 2), "f1", seed=6)
+    assert np.array_equal(moved, cellular3_at(q, (3, 4, 2), "f1", seed=6))
+    vol = cellular_volume((4, 6, 8), (2, 3, 4), feature="f1", seed=1)
+    assert vol.shape == (4, 6, 8) and vol.dtype == np.float32 and vol.min() >= 0
+    with pytest.raises(UsageError):
+        cellular3_at(np.zeros((3, 2)), 4)
+    with pytest.raises(UsageError):
+        cellular3_at(np.full((3, 3), np.nan), 4)

@@ -29,16 +29,18 @@ def _cells(text: str) -> tuple[int, int]:
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = texture_parser(
-        sub, "cellular", help="cellular (Worley) textures: F1, F2, F2-F1, exact or 3x3 search",
+        sub, "cellular", help="cellular (Worley) textures: F1, F2, F2-F1, cell value..., exact or 3x3 search",
         description="Write a cellular texture: one hashed, jittered feature point per grid "
         "cell (nothing stored, any resolution), and per pixel the distance to the nearest "
         "(F1) or second nearest (F2) point, or their difference.",
         epilog=EPILOG)
     p.add_argument("--cells", type=_cells, default=(8, 8), metavar="N|NXxNY",
                    help="grid cells across the image, one feature point each (default 8)")
-    p.add_argument("--feature", choices=["f1", "f2", "f2-f1"], default="f1",
+    p.add_argument("--feature", choices=["f1", "f2", "f2-f1", "f1+f2", "f1*f2", "f1/f2", "cell"],
+                   default="f1",
                    help="f1: nearest point; f2: second nearest; f2-f1: their difference "
-                   "(cell borders) (default f1)")
+                   "(cell borders); f1+f2, f1*f2, f1/f2; cell: a random value per cell "
+                   "(default f1)")
     p.add_argument("--metric", choices=["euclidean", "manhattan", "chebyshev"],
                    default="euclidean", help="distance metric (default euclidean)")
     p.add_argument("--search", choices=["exact", "3x3", "5x5", "brute"], default="exact",

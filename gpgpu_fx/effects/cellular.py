@@ -2,7 +2,9 @@
 
 One jittered feature point per grid cell, derived from a hash of the cell index and the
 seed (nothing is stored), nearest-point search over neighbouring cells, tileable by
-wrapping cell indices. Features F1, F2, F2-F1; metrics euclidean, manhattan, chebyshev.
+wrapping cell indices. Features F1, F2, F2-F1, F1+F2, F1*F2, F1/F2 and the nearest cell's
+random value ("cell"); metrics euclidean, manhattan, chebyshev; 2D textures and points, and
+3D points (:func:`cellular3_at`, :func:`cellular_volume`), exact at full jitter.
 
 Search modes
 ------------
@@ -65,18 +67,18 @@ from typing import Literal, Sequence
 
 import numpy as np
 
-from .._noise_tables import (cell_offsets, cells_pair, cellular_defines, check_jitter, hash32,
-                             offset_range, seed_hash)
+from .._noise_tables import (cell_offsets, cells_pair, cells_triple, cellular_defines,
+                             check_jitter, hash32, offset_range, seed_hash)
 from ..errors import UsageError
 from ..image import DeviceImage
 from ..registry import register
 from ..runtime import Device, chunk_grid, get_device
 from .bounds import reduce_buffer
 
-Feature = Literal["f1", "f2", "f2-f1"]
+Feature = Literal["f1", "f2", "f2-f1", "f1+f2", "f1*f2", "f1/f2", "cell"]
 Metric = Literal["euclidean", "manhattan", "chebyshev"]
 Search = Literal["exact", "3x3", "5x5", "brute"]
-FEATURES = {"f1": 0, "f2": 1, "f2-f1": 2}
+FEATURES = {"f1": 0, "f2": 1, "f2-f1": 2, "f1+f2": 3, "f1*f2": 4, "f1/f2": 5, "cell": 6}
 METRICS = {"euclidean": 0, "manhattan": 1, "chebyshev": 2}
 SEARCHES = {"3x3": 0, "5x5": 1, "brute": 2, "exact": 3}
 
@@ -193,7 +195,9 @@ def cellular(
         cell units.
     feature
         ``"f1"`` (distance to the nearest point), ``"f2"`` (second nearest) or
-        ``"f2-f1"`` (the article's "distance of the two closest points").
+        ``"f2-f1"`` (the article's "distance of the two closest points"), ``"f1+f2"``,
+        ``"f1*f2"``, ``"f1/f2"``, or ``"cell"`` (a random value in [-1, 1) per cell, of the
+        nearest point's cell: flat-shaded Voronoi cells).
     metric
         ``"euclidean"``, ``"manhattan"`` or ``"chebyshev"``.
     jitter
@@ -299,3 +303,79 @@ def device_offsets(cells, jitter: float = 1.0, seed: int = 0,
     dev.launch(k, (cx, cy), (1, 1) if dev.is_cpu else (16, 4), out.buffer, np.int32(cx),
                np.int32(cy), seed_hash(seed), _jitter(jitter))
     return out.to_numpy()
+
+
+def cellular3_at(
+    samples,
+    cells: int | Sequence[int] = 4,
+    feature: Feature = "f1",
+    metric: Metric = "euclidean",
+    jitter: float = 1.0,
+    search: Search = "exact",
+    tileable: bool = True,
+    seed: int = 0,
+    device: Device | None = None,
+) -> np.ndarray:
+    """3D cellular feature at arbitrary points (raw distance in cell units, or cell value).
+
+    Parameters
+    ----------
+    samples
+        ``N x 3`` array of (x, y, z) positions in cell units (converted to float32).
+    cells
+        ``int`` or ``(cells_x, cells_y, cells_z)``: the period when ``tileable``.
+    feature, metric, jitter, search, tileable, seed
+        As for :func:`cellular`; ``exact`` searches the 3 x 3 x 3 box, then only those
+        shells (r = 2, 3, ...) whose cells can hold a closer point, so it equals ``brute``
+        at every jitter.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``N`` float32 values.
+    """
+    pts = np.ascontiguousarray(samples, dtype=np.float32)
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise UsageError(f"samples must be an N x 3 array of (x, y, z), got shape {pts.shape}")
+    n = pts.shape[0]
+    if n == 0:
+        return np.empty(0, np.float32)
+    if n >= 2**31:
+        raise UsageError("at most 2^31 - 1 samples per call")
+    if not np.isfinite(pts).all() or np.abs(pts).max() >= 2**24:
+        raise UsageError("samples must be finite and within +-2^24 cell units")
+    cx, cy, cz = cells_triple(cells)
+    opts = _options(feature, metric, search, tileable)
+    dev = device or get_device()
+    omin, omax = offset_range(jitter)
+    scratch_bytes = 4 * n if search == "exact" else 4
+    scratch = dev.alloc(scratch_bytes)
+    src = DeviceImage.from_numpy(pts, dev)
+    out = DeviceImage.empty((n, 1), np.float32, dev, host_backed=True)
+    g, l, chunk = chunk_grid(n, dev)
+    dev.launch(dev.kernel("cellular.cl", "cellular3_points_eval", opts), g, l, src.buffer,
+               out.buffer, scratch, np.int32(n), np.int32(chunk), np.int32(cx), np.int32(cy),
+               np.int32(cz), seed_hash(seed), _jitter(jitter), omin, omax,
+               label=f"cellular3_at {search}")
+    dev.release(scratch, scratch_bytes)
+    return out.to_numpy()[:, 0]
+
+
+def cellular_volume(shape: Sequence[int], cells: int | Sequence[int] = 4, **kwargs) -> np.ndarray:
+    """A ``D x H x W`` float32 volume of 3D cellular (voxel centres, raw values).
+
+    Voxel (k, j, i) samples ((i + 0.5) cx / W, (j + 0.5) cy / H, (k + 0.5) cz / D) in cell
+    units; ``kwargs`` are those of :func:`cellular3_at`.
+    """
+    try:
+        d, h, w = (int(v) for v in shape)
+    except (TypeError, ValueError, OverflowError):
+        raise UsageError(f"shape must be (depth, height, width), got {shape!r}") from None
+    if min(d, h, w) < 1 or d * h * w >= 2**31:
+        raise UsageError(f"volume shape must be positive and under 2^31 voxels, got {shape!r}")
+    cx, cy, cz = cells_triple(cells)
+    axes = [(np.arange(m, dtype=np.float32) + np.float32(0.5)) * np.float32(c / m)
+            for m, c in ((w, cx), (h, cy), (d, cz))]
+    Z, Y, X = np.meshgrid(axes[2], axes[1], axes[0], indexing="ij")
+    pts = np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=-1)
+    return cellular3_at(pts, (cx, cy, cz), **kwargs).reshape(d, h, w)

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._noise_tables import cell_offsets, cells_pair as _cells
+from .._noise_tables import (cell_hash, cell_hash3, cell_offsets, cell_offsets3, cell_value,
+                             cells_pair as _cells, cells_triple)
 
 _F32 = np.float32
 
@@ -42,10 +43,9 @@ def cellular_at(samples: np.ndarray, cells, feature: str = "f1", metric: str = "
     gy = np.arange(-margin, cy + margin)
     GX, GY = np.meshgrid(gx, gy)
     GX, GY = GX.ravel(), GY.ravel()
-    if tileable:
-        off = cell_offsets((cx, cy), jitter, seed, GX % cx, GY % cy)
-    else:
-        off = cell_offsets((cx, cy), jitter, seed, GX, GY)
+    WX, WY = (GX % cx, GY % cy) if tileable else (GX, GY)
+    off = cell_offsets((cx, cy), jitter, seed, WX, WY)
+    hashes = cell_hash(seed, WX, WY)
     out = np.empty(len(pts), _F32)
     for s in range(0, len(pts), block):
         sl = slice(s, s + block)
@@ -53,12 +53,56 @@ def cellular_at(samples: np.ndarray, cells, feature: str = "f1", metric: str = "
         dcy = (GY[None, :] - ci[sl, 1:2]).astype(_F32)
         dx = (dcx + off[None, :, 0]) - f[sl, 0:1]
         dy = (dcy + off[None, :, 1]) - f[sl, 1:2]
-        d = _metric(dx, dy, metric)
-        two = np.partition(d, 1, axis=1)[:, :2]
-        f1, f2 = two.min(axis=1), two.max(axis=1)
+        out[sl] = _features(_metric(dx, dy, metric), metric, feature, hashes)
+    return out
+
+
+def _features(d: np.ndarray, metric: str, feature: str, hashes: np.ndarray) -> np.ndarray:
+    """Feature of each row of distances d (samples x points; squared for euclidean)."""
+    two = np.partition(d, 1, axis=1)[:, :2]
+    f1, f2 = two.min(axis=1), two.max(axis=1)
+    if feature == "cell":
+        return cell_value(hashes[np.argmin(d, axis=1)])
+    if metric == "euclidean":
+        f1, f2 = np.sqrt(f1), np.sqrt(f2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(f2 > 0, f1 / np.where(f2 > 0, f2, 1), _F32(0))
+    return {"f1": f1, "f2": f2, "f2-f1": f2 - f1, "f1+f2": f1 + f2, "f1*f2": f1 * f2,
+            "f1/f2": ratio}[feature].astype(_F32)
+
+
+def cellular3_at(samples: np.ndarray, cells, feature: str = "f1", metric: str = "euclidean",
+                 jitter: float = 1.0, tileable: bool = True, seed: int = 0, margin: int = 4,
+                 block: int = 2048) -> np.ndarray:
+    """3D cellular feature at ``samples`` (N x 3, cell units) by checking every point of
+    the domain plus ``margin`` cells, float32 like the kernel."""
+    cx, cy, cz = cells_triple(cells)
+    pts = np.asarray(samples, dtype=_F32)
+    fl = np.floor(pts)
+    f = pts - fl
+    ci = fl.astype(np.int64)
+    n = np.array([cx, cy, cz])
+    if tileable:
+        ci %= n
+    elif (ci < 0).any() or (ci >= n).any():
+        raise ValueError("non-tileable reference samples must lie inside the domain")
+    G = np.meshgrid(*(np.arange(-margin, c + margin) for c in (cx, cy, cz)), indexing="ij")
+    G = [g.ravel() for g in G]
+    W = [g % c for g, c in zip(G, (cx, cy, cz))] if tileable else G
+    off = cell_offsets3(jitter, seed, *W)
+    hashes = cell_hash3(seed, *W)
+    out = np.empty(len(pts), _F32)
+    for s in range(0, len(pts), block):
+        sl = slice(s, s + block)
+        dd = [((G[a][None, :] - ci[sl, a:a + 1]).astype(_F32) + off[None, :, a]) - f[sl, a:a + 1]
+              for a in range(3)]
         if metric == "euclidean":
-            f1, f2 = np.sqrt(f1), np.sqrt(f2)
-        out[sl] = {"f1": f1, "f2": f2, "f2-f1": f2 - f1}[feature]
+            d = dd[0] * dd[0] + dd[1] * dd[1] + dd[2] * dd[2]
+        elif metric == "manhattan":
+            d = np.abs(dd[0]) + np.abs(dd[1]) + np.abs(dd[2])
+        else:
+            d = np.maximum(np.maximum(np.abs(dd[0]), np.abs(dd[1])), np.abs(dd[2]))
+        out[sl] = _features(d, metric, feature, hashes)
     return out
 
 
