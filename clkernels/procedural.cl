@@ -210,11 +210,11 @@ GFX_INLINE float ping_pong(float t) {
 // Warp: wp = (amplitude of octave 0, gain); per warp octave k the displacement is sampled
 // at the point warped so far (progressive) or at the original point (single, independent).
 #define WARP_PASS(POS, WX, WY)                                                              \
-    for (int k = 0; k < nwoct; k++) {                                                       \
+    float ak = wp.x;                                                                        \
+    for (int k = 0; k < nwoct; k++, ak *= wp.y) {                                           \
         OCT_LOAD(woct, k)                                                                   \
         uint smk = gfx_hash32(seed + (uint)k);                                              \
         uint sa = smk ^ WARP_MIX_X, sb = smk ^ WARP_MIX_Y;                                  \
-        float ak = wp.x * pow(wp.y, (float)k);                                               \
         for (int q = s; q < e; q++) {                                                       \
             float px, py;                                                                   \
             POS(q, px, py);                                                                 \
@@ -233,9 +233,10 @@ GFX_INLINE float ping_pong(float t) {
         __constant const float4* woct, int nwoct, float2 wp
 
 // Image of W x H pixels: pixel (j, i) at coordinates (i + 0.5 + ox, j + 0.5 + oy), each
-// work-item a run of seg pixels of one row. scratch: 3 floats per pixel (weight, warped
-// x, warped y).
-__kernel void proc_image(__global float* restrict out, __global float* restrict scratch, int W,
+// work-item a run of seg pixels of one row. ampb, wxb, wyb: a float per pixel each (running
+// weight, warped x, warped y), separate buffers so the vectoriser knows they do not alias.
+__kernel void proc_image(__global float* restrict out, __global float* restrict ampb,
+                         __global float* restrict wxb, __global float* restrict wyb, int W,
                          int H, int seg, float ox, float oy, COMMON_ARGS) {
     int nseg = (W + seg - 1) / seg;
     int gid = get_global_id(0);
@@ -243,11 +244,10 @@ __kernel void proc_image(__global float* restrict out, __global float* restrict 
     if (row >= H) return;
     int s = (gid - row * nseg) * seg;
     int e = min(s + seg, W);
-    size_t npix = (size_t)W * H;
     __global float* o_row = out + (size_t)row * W;
-    __global float* amp_row = scratch + (size_t)row * W;
-    __global float* wx_row = scratch + npix + (size_t)row * W;
-    __global float* wy_row = scratch + 2 * npix + (size_t)row * W;
+    __global float* amp_row = ampb + (size_t)row * W;
+    __global float* wx_row = wxb + (size_t)row * W;
+    __global float* wy_row = wyb + (size_t)row * W;
     float py_row = (float)row + 0.5f + oy;
 #define PIX(q, px, py) px = (float)(q) + 0.5f + ox, py = py_row
 #define WXR(q) wx_row[q]
@@ -269,19 +269,18 @@ __kernel void proc_image(__global float* restrict out, __global float* restrict 
 #undef AMPR
 }
 
-// The warped coordinates of every pixel (two planes: x, then y), for noises evaluated
-// elsewhere (cellular).
-__kernel void proc_warp_image(__global float* restrict out, int W, int H, int seg, float ox,
-                              float oy, COMMON_ARGS) {
+// The warped coordinates of every pixel (x and y planes), for noises evaluated elsewhere
+// (cellular).
+__kernel void proc_warp_image(__global float* restrict wxb, __global float* restrict wyb, int W,
+                              int H, int seg, float ox, float oy, COMMON_ARGS) {
     int nseg = (W + seg - 1) / seg;
     int gid = get_global_id(0);
     int row = gid / nseg;
     if (row >= H) return;
     int s = (gid - row * nseg) * seg;
     int e = min(s + seg, W);
-    size_t npix = (size_t)W * H;
-    __global float* wx_row = out + (size_t)row * W;
-    __global float* wy_row = out + npix + (size_t)row * W;
+    __global float* wx_row = wxb + (size_t)row * W;
+    __global float* wy_row = wyb + (size_t)row * W;
     float py_row = (float)row + 0.5f + oy;
 #define PIX(q, px, py) px = (float)(q) + 0.5f + ox, py = py_row
 #define WXR(q) wx_row[q]
@@ -293,21 +292,22 @@ __kernel void proc_warp_image(__global float* restrict out, int W, int H, int se
 }
 
 // Arbitrary points (xs[k], ys[k]) in coordinate units, n of them, chunk per work-item;
-// scratch as for the image (3 n floats).
+// ampb, wxb, wyb as for the image (n floats each).
 __kernel void proc_points(__global const float* restrict xs, __global const float* restrict ys,
-                          __global float* restrict out, __global float* restrict scratch, int n,
+                          __global float* restrict out, __global float* restrict ampb,
+                          __global float* restrict wxb, __global float* restrict wyb, int n,
                           int chunk, COMMON_ARGS) {
     int s = get_global_id(0) * chunk;
     if (s >= n) return;
     int e = min(s + chunk, n);
 #define PTS(q, px, py) px = xs[q], py = ys[q]
-#define WXP(q) scratch[n + (q)]
-#define WYP(q) scratch[2 * n + (q)]
+#define WXP(q) wxb[q]
+#define WYP(q) wyb[q]
 #define OUTP(q) out[q]
-#define AMPP(q) scratch[q]
+#define AMPP(q) ampb[q]
 #if WARP
     WARP_PASS(PTS, WXP, WYP)
-#define WPTS(q, px, py) px = scratch[n + (q)], py = scratch[2 * n + (q)]
+#define WPTS(q, px, py) px = wxb[q], py = wyb[q]
     FRACTAL_PASS(WPTS, OUTP, AMPP)
 #undef WPTS
 #else

@@ -8,6 +8,12 @@
   same per sample at arbitrary points (4 corners against 8).
 * ``improved_noise`` at arbitrary points, double and float32, against FastNoise Lite's 3D
   Perlin at the same points.
+* Procedural noise (:class:`gpgpu_fx.Noise`): every lattice type, alone and under each
+  fractal (3 octaves), and domain-warped fBm, against FastNoise Lite's same type and
+  fractal on the same pixels, in turn; FastNoise Lite on one thread and split over one
+  worker process per core (its best is the baseline); error against the numpy reference
+  on a crop. pyfastnoiselite exposes no domain warp, so its warped fBm is composed from
+  its noise calls (displacement x and y per warp octave, then the fBm).
 * Failure curve: float32 error against coordinate magnitude, with plain float32
   coordinates, coordinates wrapped by 256 then rounded to float32, and the host split into
   lattice cell + fraction that ``precision="float"`` uses.
@@ -18,7 +24,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..effects import noise as N
+from ..effects.procedural import Noise
 from ..reference import noise as R
+from ..reference import procedural as RP
+from . import _fnl as fnl_peer
 from ..runtime import get_device
 from ..timing import time_call, time_host, time_interleaved
 from . import BenchContext, BenchRecord, FailureSeries, register_bench
@@ -195,12 +204,102 @@ def float32_error_series(dev, per_decade: int = 2, samples: int = 20000,
                          "coordinate magnitude", ERR, series, log_x=True, log_y=True)
 
 
+FNL_TYPES = {"value": "Value", "value_cubic": "ValueCubic", "perlin": "Perlin",
+             "opensimplex2": "OpenSimplex2", "opensimplex2s": "OpenSimplex2S"}
+FNL_FRACTALS = {"none": "None", "fbm": "FBm", "ridged": "Ridged", "pingpong": "PingPong"}
+PROC_ERR = "max |err| vs numpy reference"
+
+
+def _fnl_settings(desc: Noise) -> dict:
+    return {"noise_type": "NoiseType_" + FNL_TYPES[desc.type], "frequency": desc.frequency,
+            "fractal_type": "FractalType_" + FNL_FRACTALS[desc.fractal],
+            "fractal_octaves": desc.octaves, "seed": desc.seed}
+
+
+def _fnl_warped(peer, desc: Noise):
+    """FastNoise Lite's progressive warp of desc, composed from gen_from_coords: per warp
+    octave two displacement calls at the current coordinates, then the fBm call."""
+    base = {"noise_type": "NoiseType_" + FNL_TYPES[desc.warp_type]}
+    amp0 = desc.warp_amp / sum(desc.gain ** k for k in range(desc.warp_octaves))
+    gens = []
+    for k in range(desc.warp_octaves):
+        f = desc.frequency * desc.lacunarity ** k
+        gens.append((fnl_peer.make({**base, "frequency": f, "seed": desc.seed + 2 * k}),
+                     fnl_peer.make({**base, "frequency": f, "seed": desc.seed + 2 * k + 1}),
+                     amp0 * desc.gain ** k))
+    final = fnl_peer.make(_fnl_settings(desc.replace(warp="none")))
+
+    def run():
+        c = peer.coords.copy()
+        for gx, gy, a in gens:
+            dx, dy = gx.gen_from_coords(c), gy.gen_from_coords(c)
+            c[0] += a * dx
+            c[1] += a * dy
+        return final.gen_from_coords(c)
+
+    return run
+
+
+def procedural_rows(ctx: BenchContext, dev, h: int, w: int) -> list[BenchRecord]:
+    """Every type under every fractal, and warped fBm, beside FastNoise Lite (module notes)."""
+    rows: list[BenchRecord] = []
+    n = h * w
+    crop = (min(h, 96), min(w, 128))
+    cases = [Noise(type=t, frequency=0.01) for t in FNL_TYPES]
+    cases += [Noise(type=t, frequency=0.01, fractal=f, octaves=3)
+              for f in ("fbm", "ridged", "pingpong") for t in FNL_TYPES]
+    warped = Noise(type="opensimplex2", frequency=0.01, fractal="fbm", octaves=3,
+                   warp="progressive", warp_type="opensimplex2", warp_amp=30.0, warp_octaves=3)
+    cases.append(warped)
+    peers = {}
+    if fnl_peer.available():
+        ys, xs = np.mgrid[0:h, 0:w].astype(np.float32) + np.float32(0.5)
+        coords = np.stack([xs.ravel(), ys.ravel()])
+        peers = {1: fnl_peer.Peer(coords, 1)}
+        if fnl_peer.cores() > 1:
+            peers[fnl_peer.cores()] = fnl_peer.Peer(coords, fnl_peer.cores())
+    rep = max(2, ctx.repeat // 2)
+    try:
+        for d in cases:
+            name = f"{d.type} {d.fractal}" + (f" x{d.octaves}" if d.fractal != "none" else "")
+            if d.warp != "none":
+                name = f"warped {name} ({d.warp} x{d.warp_octaves})"
+            fns = {"dev": lambda: d.image((h, w), to_device=True, device=dev),
+                   "host:e2e": lambda: d.image((h, w), device=dev)}
+            for p, peer in peers.items():
+                fns[f"host:fnl{p}"] = (_fnl_warped(peer, d) if d.warp != "none" and p == 1
+                                       else peer.generator(_fnl_settings(d))
+                                       if d.warp == "none" else None)
+            fns = {k: v for k, v in fns.items() if v is not None}
+            t = _interleaved(dev, fns, rep)
+            err = float(np.abs(d.image(crop, device=dev) - RP.image(crop, **d.to_dict())).max())
+            extra = {"Msamples_s": _msps(n, t["dev"]), "Msamples_s_e2e": _msps(n, t["host:e2e"])}
+            fnl = {int(k[8:]): v for k, v in t.items() if k.startswith("host:fnl")}
+            if fnl:
+                best_p = min(fnl, key=fnl.get)
+                extra.update({"fnl_ms": {str(p): round(v, 1) for p, v in fnl.items()},
+                              "fnl_best_processes": best_p,
+                              "x_fastnoiselite": round(fnl[best_p] / t["dev"], 2),
+                              "x_fastnoiselite_e2e": round(fnl[best_p] / t["host:e2e"], 2)})
+                rows.append(BenchRecord(EFFECT, f"FastNoiseLite {name}", None, fnl[best_p],
+                                        None, PROC_ERR, baseline=True,
+                                        extra={"processes": best_p, "fnl_ms": extra["fnl_ms"],
+                                               "composed_warp": d.warp != "none"}))
+            rows.append(BenchRecord(EFFECT, name, t["dev"], t["host:e2e"], err, PROC_ERR,
+                                    extra=extra))
+    finally:
+        for peer in peers.values():
+            peer.close()
+    return rows
+
+
 @register_bench(EFFECT)
 def bench_noise(ctx: BenchContext) -> list[BenchRecord]:
     dev = get_device()
     h, w = (min(ctx.height, 270), min(ctx.width, 480)) if ctx.quick else (ctx.height, ctx.width)
     scales = [32.0] if ctx.quick else [4.0, 8.0, 32.0, 128.0]
-    rows = _image_rows(ctx, dev, h, w, scales)
+    rows = procedural_rows(ctx, dev, h, w)
+    rows += _image_rows(ctx, dev, h, w, scales)
     rows += _dynamic_rows(ctx, dev, h, w, 32.0, 1)
     if not ctx.quick:
         rows += _dynamic_rows(ctx, dev, h, w, 8.0, 1)
@@ -211,6 +310,8 @@ def bench_noise(ctx: BenchContext) -> list[BenchRecord]:
     if _fnl(ctx, "NoiseType_Perlin", 1.0) is None:
         ctx.notes.append("pyfastnoiselite not installed: `pip install pyfastnoiselite` for the peer rows")
     else:
-        ctx.notes.append("noise: FastNoise Lite's gen_from_coords runs on one thread; our kernels use "
-                         "every core of the device")
+        ctx.notes.append("noise: FastNoise Lite's gen_from_coords holds the GIL (one thread per "
+                         "process); the procedural rows time it in this process and split over "
+                         f"{fnl_peer.cores()} worker processes and take the faster; the older Perlin "
+                         "rows use one thread; our kernels use every core of the device")
     return rows

@@ -33,6 +33,7 @@ the simplex lattice has no rectangular period, so OpenSimplex2/2S cannot tile.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import weakref
@@ -227,14 +228,11 @@ class Noise:
         if self.type == "cellular":
             return _cellular_image(self, (h, w), (ox, oy), plans, to_device, dev)
         out = DeviceImage.empty((h, w), np.float32, dev, host_backed=not to_device)
-        n = h * w
-        scratch_bytes = 12 * n if (self.warp != "none" or self.fractal != "none") else 4
-        scratch = dev.alloc(scratch_bytes)
         gsz, lsz, seg = _row_grid(h, w, dev)
-        dev.launch(self._kernel(dev, "proc_image"), gsz, lsz, out.buffer, scratch, np.int32(w),
-                   np.int32(h), np.int32(seg), np.float32(ox), np.float32(oy),
-                   *self._args(dev, plans), label=f"noise {self.type}")
-        dev.release(scratch, scratch_bytes)
+        with self._scratch(dev, h * w) as (amp, wx, wy):
+            dev.launch(self._kernel(dev, "proc_image"), gsz, lsz, out.buffer, amp, wx, wy,
+                       np.int32(w), np.int32(h), np.int32(seg), np.float32(ox), np.float32(oy),
+                       *self._args(dev, plans), label=f"noise {self.type}")
         return out if to_device else out.to_numpy()
 
     def at(self, x, y, *, device: Device | None = None) -> np.ndarray:
@@ -261,15 +259,27 @@ class Noise:
         sx = DeviceImage.from_numpy(xs.reshape(1, -1), dev)
         sy = DeviceImage.from_numpy(ys.reshape(1, -1), dev)
         out = DeviceImage.empty((1, n), np.float32, dev, host_backed=True)
-        scratch = dev.alloc(12 * n)
         g, l, chunk = chunk_grid(n, dev)
-        dev.launch(self._kernel(dev, "proc_points"), g, l, sx.buffer, sy.buffer, out.buffer,
-                   scratch, np.int32(n), np.int32(chunk), *self._args(dev, plans),
-                   label=f"noise points {self.type}")
-        dev.release(scratch, 12 * n)
+        with self._scratch(dev, n) as (amp, wx, wy):
+            dev.launch(self._kernel(dev, "proc_points"), g, l, sx.buffer, sy.buffer, out.buffer,
+                       amp, wx, wy, np.int32(n), np.int32(chunk), *self._args(dev, plans),
+                       label=f"noise points {self.type}")
         return out.to_numpy().reshape(shape)
 
     # -- internals ------------------------------------------------------------------------------
+    @contextlib.contextmanager
+    def _scratch(self, dev: Device, n: int):
+        """Pooled per-sample buffers (weight, warped x, warped y); 4-byte stand-ins for those
+        this description does not use."""
+        sizes = (4 * n if self.fractal != "none" else 4,
+                 4 * n if self.warp != "none" else 4, 4 * n if self.warp != "none" else 4)
+        bufs = [dev.alloc(b) for b in sizes]
+        try:
+            yield bufs
+        finally:
+            for buf, b in zip(bufs, sizes):
+                dev.release(buf, b)
+
     def _plans(self, shape, extent: float):
         """(noise octaves, warp octaves) rows (freq x, freq y, period x, period y), checked to
         keep every lattice coordinate a float32 can resolve."""
@@ -366,12 +376,13 @@ def _cellular_image(desc: Noise, shape, offset, plans, to_device: bool, dev: Dev
 
     h, w = shape
     if desc.warp != "none":
-        pos = DeviceImage.empty((2, h, w), np.float32, dev, host_backed=True)
+        pos = [DeviceImage.empty((h, w), np.float32, dev, host_backed=True) for _ in range(2)]
         gsz, lsz, seg = _row_grid(h, w, dev)
-        dev.launch(desc._kernel(dev, "proc_warp_image"), gsz, lsz, pos.buffer, np.int32(w),
+        dev.launch(desc._kernel(dev, "proc_warp_image"), gsz, lsz, pos[0].buffer, pos[1].buffer,
+                   np.int32(w),
                    np.int32(h), np.int32(seg), np.float32(offset[0]), np.float32(offset[1]),
                    *desc._args(dev, plans), label="noise warp")
-        px, py = pos.to_numpy()
+        px, py = (p.to_numpy() for p in pos)
     else:
         px, py = (np.asarray(a, np.float32) for a in np.meshgrid(
             np.arange(w, dtype=np.float32) + np.float32(0.5) + np.float32(offset[0]),
