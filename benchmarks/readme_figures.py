@@ -41,6 +41,43 @@ def side_by_side(*imgs: np.ndarray, gap: int = 4) -> np.ndarray:
     return np.concatenate(parts, axis=1)
 
 
+def noise_figures(out: Path) -> None:
+    """docs/images/noise_gallery.png: each lattice type, each fractal and a warped texture
+    (top of each pair: gpgpu_fx.noise; below: FastNoise Lite with the same settings), and
+    the cellular return types."""
+    import pyfastnoiselite.pyfastnoiselite as fnl
+
+    from gpgpu_fx.bench.noise import FNL_TYPES, _fnl_settings, _fnl_warped
+    from gpgpu_fx.bench import _fnl
+
+    size = 160
+    ys, xs = np.mgrid[0:size, 0:size].astype(np.float32) + np.float32(0.5)
+    coords = np.stack([xs.ravel(), ys.ravel()])
+    peer = _fnl.Peer(coords, 1)
+    to8 = lambda a: ((np.clip(a, -1, 1) * 0.5 + 0.5) * 255 + 0.5).astype(np.uint8)  # noqa: E731
+    descs = [gpgpu_fx.Noise(type=t, frequency=0.03) for t in FNL_TYPES]
+    descs += [gpgpu_fx.Noise(type="opensimplex2", frequency=0.02, fractal=f, octaves=5)
+              for f in ("fbm", "ridged", "pingpong")]
+    warped = gpgpu_fx.Noise(type="opensimplex2", frequency=0.02, fractal="fbm", octaves=3,
+                            warp="progressive", warp_amp=30.0)
+    ours, theirs = [], []
+    for d in descs + [warped]:
+        ours.append(to8(d.image((size, size))))
+        gen = _fnl_warped(peer, d) if d.warp != "none" else peer.generator(_fnl_settings(d))
+        theirs.append(to8(gen().reshape(size, size)))
+    top, bottom = side_by_side(*ours, gap=3), side_by_side(*theirs, gap=3)
+    gpgpu_fx.write_image(out / "noise_gallery.png", np.concatenate(
+        [top, np.full((3,) + top.shape[1:], 255, np.uint8), bottom], axis=0))
+    cells = [(gpgpu_fx.cellular((size, size), 6, f) * 255 + 0.5).astype(np.uint8)
+             for f in ("f1", "f2-f1", "f1+f2", "f1*f2", "f1/f2", "cell")]
+    cells.append((np.clip(gpgpu_fx.noise((size, size), type="cellular", frequency=6 / size,
+                                          cellular_return="f2-f1", warp="progressive",
+                                          warp_amp=12.0, warp_frequency=0.02) / 0.6, 0, 1)
+                  * 255 + 0.5).astype(np.uint8))
+    gpgpu_fx.write_image(out / "cellular_gallery.png", side_by_side(*cells, gap=3))
+    del fnl
+
+
 def main(out: Path) -> dict:
     out.mkdir(parents=True, exist_ok=True)
     facts: dict = {}
@@ -97,6 +134,7 @@ def main(out: Path) -> dict:
         frames.append(((np.clip(dyn.image(), -1, 1) * 0.5 + 0.5) * 255 + 0.5).astype(np.uint8))
         dyn.step(3)
     gpgpu_fx.write_image(out / "dynamic_noise.png", side_by_side(*frames, gap=2))
+    noise_figures(out)
     # the demo's scene: aliased beauty, pipeline result, SSAO and ray-traced AO
     import shutil
     import tempfile

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..effects.cellular import cellular, cellular_at
+from ..effects.cellular import cellular, cellular3_at, cellular_at
 from ..runtime import get_device
 from ..timing import time_call, time_host
 from . import BenchContext, BenchRecord, FailureSeries, register_bench
@@ -101,7 +101,39 @@ def bench_cellular(ctx: BenchContext) -> list[BenchRecord]:
                      "runs on one thread, the OpenCL device on every core")
     rows.append(BenchRecord("cellular", "exact f2-f1 normalised", dev_ms, e2e_ms, 0.0,
                             "mismatch rate", extra={"size": [h, w]}))
+    rows += exact3d_rows(ctx)
     ctx.failures.append(_failure_curve(ctx))
+    return rows
+
+
+def exact3d_rows(ctx: BenchContext, per_call: int = 250_000) -> list[BenchRecord]:
+    """3D exact search against brute force at full jitter: mismatches over 10^6 uniform
+    samples per metric (F1 and F2), on 4 x 4 x 4 cells (brute force costs O(cells^3) per
+    sample), a new seed per call; and 3x3x3's mismatches on the same samples."""
+    total = 100_000 if ctx.quick else 1_000_000
+    rng = np.random.default_rng(31)
+    rows = []
+    for metric in ("euclidean", "manhattan", "chebyshev"):
+        wrong = {"exact": 0, "3x3": 0}
+        done, seed, ms = 0, 40, 0.0
+        while done < total:
+            n = min(per_call, total - done)
+            s = (rng.random((n, 3)) * 4).astype(np.float32)
+            for feature in ("f1", "f2"):
+                b = cellular3_at(s, 4, feature, metric, 1.0, "brute", seed=seed)
+                d_ms, _, e = time_call(lambda: cellular3_at(s, 4, feature, metric, 1.0, "exact",
+                                                            seed=seed), repeat=1)
+                ms += d_ms
+                wrong["exact"] += int((e != b).sum())
+                wrong["3x3"] += int((cellular3_at(s, 4, feature, metric, 1.0, "3x3",
+                                                  seed=seed) != b).sum())
+            done += n
+            seed += 1
+        rows.append(BenchRecord("cellular", f"3D exact {metric} F1+F2", None, None,
+                                wrong["exact"] / (2 * total), "mismatch rate",
+                                extra={"samples": total, "mismatches_vs_brute": wrong["exact"],
+                                       "mismatches_3x3x3": wrong["3x3"],
+                                       "exact_device_ms_total": round(ms, 1), "cells": [4, 4, 4]}))
     return rows
 
 
