@@ -314,6 +314,180 @@ __kernel void mlaa_weights(__global const uchar* restrict fl, __global const uch
     }
 }
 
+// ---- mode "fit" (the default): X junctions, corners, fitted staircases ---------------
+// The same walk over edge lines as mlaa_weights, with three changes the numpy reference
+// (fit_heights in gpgpu_fx/reference/mlaa.py) spells out: runs split at X junctions (both
+// rows cross), whose thin diagonal is followed as a line; a step whose crossing edge goes
+// on past it is a corner and stays sharp (Jimenez et al. 2012 detect corners the same
+// way); Z shapes take the least-squares line through up to four step midpoints (their
+// own two and the neighbouring stairs' far ones), L and U shapes the slope of the stair
+// beyond each step.
+#define FARGS __global const uchar* restrict fl, __global const uchar* restrict lu, int n, int nl, \
+              int along, int across, int lalong, int lacross, uint prim, uint cross, int thr
+#define FPASS fl, lu, n, nl, along, across, lalong, lacross, prim, cross, thr
+#define FHF(ln, x) ((((ln) >= 0) & ((ln) < nl) & ((x) >= 0) & ((x) < n)) ? ((fl[(x) * along + (ln) * across] & prim) != 0u) : 0)
+#define FVF(r, c) ((((r) >= 0) & ((r) < nl) & ((c) >= 0) & ((c) < n - 1)) ? ((fl[(c) * along + (r) * across] & cross) != 0u) : 0)
+#define FLU(r, x) ((int)lu[(x) * lalong + (r) * lacross])
+#define BUMP_LENGTH 2.0f
+
+// the crossing edges on both rows at c | c + 1: an X junction splits the run there
+inline int fit_split(FARGS, int line, int c) { return FVF(line, c) & FVF(line + 1, c); }
+
+// Kind of a run end between xi (in the run) and xb (beyond): +-1 a step toward line -+ 1
+// with a stair beyond it, +-2 a bump (nothing beyond), 0 none (corner, T, unresolved X,
+// border). See _Lines.end in the reference.
+inline int fit_end(FARGS, int line, int xi, int xb) {
+    if (xb < 0 || xb >= n) return 0;
+    int c = min(xi, xb);
+    int u = FVF(line, c), d = FVF(line + 1, c);
+    int sg;
+    if (u & d) {
+        if (!FHF(line, xb)) return 0;
+        int dm = FLU(line, c) - FLU(line + 1, c + 1), da = FLU(line, c + 1) - FLU(line + 1, c);
+        int mn = ((dm < thr) & (dm > -thr)) & (FHF(line - 1, c) | FHF(line + 1, c + 1));
+        int an = ((da < thr) & (da > -thr)) & (FHF(line - 1, c + 1) | FHF(line + 1, c));
+        if (mn == an) return 0;
+        int left = xb < xi;
+        sg = (mn == left) ? 1 : -1;
+    } else if (u) {
+        sg = 1;
+    } else if (d) {
+        sg = -1;
+    } else {
+        return 0;
+    }
+    if (!FHF(line - sg, xb)) {
+        if (FVF(sg > 0 ? line - 1 : line + 2, c)) return 0;
+        return 2 * sg;
+    }
+    return sg;
+}
+
+// x of the far step of the stair beyond a step end, -1 when that stair does not go on
+// the same way
+inline int fit_far(FARGS, int line, int xi, int xb, int sg, int maxs) {
+    int ln = line - sg;
+    int step = xb < xi ? -1 : 1;
+    int x = xb, k = 0;
+    while (k < maxs) {
+        int nx = x + step;
+        if (nx < 0 || nx >= n || !FHF(ln, nx) || fit_split(FPASS, ln, min(x, nx))) break;
+        x = nx;
+        k++;
+    }
+    if (k >= maxs || fit_end(FPASS, ln, x, x + step) != sg) return -1;
+    return step < 0 ? x : x + 1;
+}
+
+inline float fit_refine(FARGS, int line, int sg, int inside, int mid) {
+    int r = sg > 0 ? line : line + 1, o = sg > 0 ? line + 1 : line;
+    int la = FLU(r, inside), lb = FLU(o, inside), lt = FLU(r, mid);
+    return lt == lb ? 1.0f : clamp((float)(la - lb) / (float)(lt - lb), 0.0f, 1.0f);
+}
+
+// (above, below) area of a linear height from ha to hb over half a pixel column
+inline float2 half_areas(float ha, float hb) {
+    if (ha >= 0.0f && hb >= 0.0f) return (float2)(0.25f * (ha + hb), 0.0f);
+    if (ha <= 0.0f && hb <= 0.0f) return (float2)(0.0f, -0.25f * (ha + hb));
+    float t = ha / (ha - hb);
+    if (ha > 0.0f) return (float2)(0.25f * ha * t, -0.25f * hb * (1.0f - t));
+    return (float2)(0.25f * hb * (1.0f - t), -0.25f * ha * t);
+}
+
+// One run's height model (see fit_heights in the reference)
+typedef struct {
+    int z;              // 1: one fitted line (Z), 0: per-end L's
+    float hm, xm, q;    // Z: h = hm + (X - xm) / q
+    float m;            // the run's middle
+    float rl, rr;       // refinement factors of the two ends
+    int sl, sr, both;   // end signs; both ends step (U)
+    float al, ar, ll, lr;  // L's: end positions and lengths
+} FitShape;
+
+inline float fit_h(const FitShape* s, float X) {
+    float h;
+    if (s->z) {
+        h = s->hm + (X - s->xm) / s->q;  // (the fit takes the phase: no refinement)
+    } else {
+        h = 0.0f;
+        if (s->sl && (!s->both || X <= s->m))
+            h += 0.5f * (float)s->sl * s->rl * clamp(1.0f - (X - s->al) / s->ll, 0.0f, 1.0f);
+        if (s->sr && (!s->both || X >= s->m))
+            h += 0.5f * (float)s->sr * s->rr * clamp(1.0f - (s->ar - X) / s->lr, 0.0f, 1.0f);
+    }
+    return clamp(h, -1.0f, 1.0f);
+}
+
+__kernel void mlaa_weights_fit(__global const uchar* restrict fl, __global const uchar* restrict lu,
+                               __global uchar* restrict wts,
+                               int n, int nl, int along, int across, int lalong, int lacross,
+                               int oalong, int oacross,
+                               int ostride, int onext, int oprev,
+                               uint prim, uint cross, int maxs, int refine, int thr) {
+    int line = get_global_id(0);
+    GFX_GUARD(line, nl - 1);
+    int base = line * across;
+    int p = 0;
+    while (p < n) {
+        if (along == 1) {
+            while (p < n && ((base + p) & 3) != 0 && !(fl[base + p] & prim)) p++;
+            while (p + 4 <= n && ((base + p) & 3) == 0 &&
+                   !(*(__global const uint*)(fl + base + p) & (prim * 0x01010101u)))
+                p += 4;
+        }
+        if (p >= n) break;
+        if (!(fl[base + p * along] & prim)) { p++; continue; }
+        int x0 = p;
+        while (p + 1 < n && (fl[base + (p + 1) * along] & prim) && !fit_split(FPASS, line, p)) p++;
+        int x1 = p;
+        p++;
+        int el = fit_end(FPASS, line, x0, x0 - 1), er = fit_end(FPASS, line, x1, x1 + 1);
+        if (el == 0 && er == 0) continue;
+        FitShape s;
+        float a = (float)x0, b = (float)(x1 + 1);
+        int mid = (x0 + x1) >> 1;
+        s.m = 0.5f * (a + b);
+        s.sl = el > 0 ? 1 : (el < 0 ? -1 : 0);
+        s.sr = er > 0 ? 1 : (er < 0 ? -1 : 0);
+        int fl_ = (el == 1 || el == -1) ? fit_far(FPASS, line, x0, x0 - 1, s.sl, maxs) : -1;
+        int fr_ = (er == 1 || er == -1) ? fit_far(FPASS, line, x1, x1 + 1, s.sr, maxs) : -1;
+        s.rl = (refine && s.sl) ? fit_refine(FPASS, line, s.sl, x0, mid) : 1.0f;
+        s.rr = (refine && s.sr) ? fit_refine(FPASS, line, s.sr, x1, mid) : 1.0f;
+        s.both = (s.sl != 0) & (s.sr != 0);
+        s.z = s.both & (s.sl != s.sr);
+        s.al = a; s.ar = b;
+        if (s.z) {
+            // least squares x = p + q h over the step midpoints
+            float sh = 0.5f * (float)(s.sl + s.sr), sx = a + b, cnt = 2.0f;
+            if (fl_ >= 0) { sh += 1.5f * (float)s.sl; sx += (float)fl_; cnt += 1.0f; }
+            if (fr_ >= 0) { sh += 1.5f * (float)s.sr; sx += (float)fr_; cnt += 1.0f; }
+            s.hm = sh / cnt; s.xm = sx / cnt;
+            float shh = 0.0f, shx = 0.0f, dh;
+            dh = 0.5f * (float)s.sl - s.hm; shh += dh * dh; shx += dh * (a - s.xm);
+            dh = 0.5f * (float)s.sr - s.hm; shh += dh * dh; shx += dh * (b - s.xm);
+            if (fl_ >= 0) { dh = 1.5f * (float)s.sl - s.hm; shh += dh * dh; shx += dh * ((float)fl_ - s.xm); }
+            if (fr_ >= 0) { dh = 1.5f * (float)s.sr - s.hm; shh += dh * dh; shx += dh * ((float)fr_ - s.xm); }
+            s.q = shx / shh;
+        } else {
+            float hlen = 0.5f * (b - a), fm = (float)maxs;
+            float ll = hlen, lr = hlen;
+            if (el == 2 || el == -2) ll = fmin(ll, BUMP_LENGTH);
+            if (er == 2 || er == -2) lr = fmin(lr, BUMP_LENGTH);
+            if (fl_ >= 0) ll = s.both ? fmin(a - (float)fl_, ll) : a - (float)fl_;
+            if (fr_ >= 0) lr = s.both ? fmin((float)fr_ - b, lr) : (float)fr_ - b;
+            s.ll = fmin(ll, fm); s.lr = fmin(lr, fm);
+        }
+        for (int x = x0; x <= x1; x++) {
+            float X = (float)x;
+            float h0 = fit_h(&s, X), h1 = fit_h(&s, X + 0.5f), h2 = fit_h(&s, X + 1.0f);
+            float2 a1 = half_areas(h0, h1), a2 = half_areas(h1, h2);
+            int o = x * oalong;
+            wts[(o + line * oacross) * ostride + onext] = q255(a1.x + a2.x);
+            wts[(o + (line + 1) * oacross) * ostride + oprev] = q255(a1.y + a2.y);
+        }
+    }
+}
+
 // Transpose of the flag plane (h x w -> w x h) with the H and V bits exchanged: the flag
 // plane of the transposed image. One band of 16 rows per work-item, in 16 x 16 blocks
 // held in registers: 16 vector loads, 16 vector stores (static swizzles, portable
@@ -368,6 +542,23 @@ inline void norm_weights(int* wu, int* wd, int* wl, int* wr) {
     }
 }
 
+#ifndef MODE
+#define MODE 0
+#endif
+// mode "fit": one direction per pixel, the one with the larger weight (a tie half of each);
+// a pixel between two edges of it takes w^2 / (w1 + w2) from each (select_weights in the
+// reference)
+inline void select_weights(int* wu, int* wd, int* wl, int* wr) {
+    int hv = max(*wu, *wd), vv = max(*wl, *wr);
+    if (hv > vv) { *wl = 0; *wr = 0; }
+    else if (vv > hv) { *wu = 0; *wd = 0; }
+    else { *wu >>= 1; *wd >>= 1; *wl >>= 1; *wr >>= 1; }
+    int t = *wu + *wd;
+    if (t > 0) { *wu = *wu * *wu / t; *wd = *wd * *wd / t; }
+    t = *wl + *wr;
+    if (t > 0) { *wl = *wl * *wl / t; *wr = *wr * *wr / t; }
+}
+
 #if PIX == 0
 inline uint blend_px(uint c, uint u, uint d, uint l, uint r, int wu, int wd, int wl, int wr) {
     int wc = 255 - (wu + wd + wl + wr);
@@ -409,6 +600,9 @@ __kernel void mlaa_blend(__global const SRC_T* restrict src, __global SRC_T* res
         uint wv = wts[i];
         int wd = (int)(wv & 255u), wu = (int)((wv >> 8) & 255u);
         int wr = (int)((wv >> 16) & 255u), wl = (int)(wv >> 24);
+#if MODE == 1
+        select_weights(&wu, &wd, &wl, &wr);
+#endif
 #if PIX == 0
         uint c = src[i];
         if (wv == 0u) { dst[i] = c; x++; continue; }

@@ -55,7 +55,7 @@ def test_l_shape():
     # silhouette steps up at x = 4 and runs straight to the border: an L from the
     # midpoint of the crossing edge (height +0.5 at x = 4) to the run's far end
     top = [7] * 4 + [8] * (W - 4)
-    p = planes(profile_image(top), refine=False)
+    p = planes(profile_image(top), refine=False, mode="article")
     pos, neg = areas(polyline([(4, 0.5), (W, 0.0)]), 4, W)
     _close(p["wd"][7, 4:], pos)  # row 7 above the edge takes white from below
     _close(p["wu"][8, 4:], neg)
@@ -64,7 +64,7 @@ def test_l_shape():
 
 def test_z_shape():
     top = [7] * 4 + [8] * 8 + [9] * (W - 12)
-    p = planes(profile_image(top), refine=False)
+    p = planes(profile_image(top), refine=False, mode="article")
     pos, neg = areas(polyline([(4, 0.5), (12, -0.5)]), 4, 12)
     _close(p["wd"][7, 4:12], pos)
     _close(p["wu"][8, 4:12], neg)
@@ -72,21 +72,23 @@ def test_z_shape():
 
 def test_u_shape():
     top = [7] * 4 + [8] * 9 + [7] * (W - 13)
-    p = planes(profile_image(top), refine=False)
+    p = planes(profile_image(top), refine=False, mode="article")
     # two L's meeting on the edge line at the midpoint x = 8.5 (odd length)
     pos, neg = areas(polyline([(4, 0.5), (8.5, 0.0), (13, 0.5)]), 4, 13)
     _close(p["wd"][7, 4:13], pos)
     assert neg.max() == 0 and p["wu"][8, 4:13].max() == 0
 
 
+@pytest.mark.parametrize("mode", ["article", "fit"])
 @pytest.mark.parametrize("run", [1, 2, 3, 5, 8, 13])
-def test_staircase_known_slope(run):
+def test_staircase_known_slope(run, mode):
     # a staircase of slope 1/run: the reconstructed silhouette is the straight line
-    # through the step midpoints, y = 2.5 + x / run (y down, pixel-centre rows)
+    # through the step midpoints, y = 2.5 + x / run (y down, pixel-centre rows); the fit
+    # through four steps of a regular staircase is the same line
     n = 6 * run
     top = [3 + x // run for x in range(n)]
     img = profile_image(top, h=3 + n // run + 3)
-    p = planes(img, refine=False)
+    p = planes(img, refine=False, mode=mode)
     for k in range(1, n // run - 1):  # interior runs (the first and last touch the border)
         y_edge = 3 + k
         lo, hi = k * run, (k + 1) * run
@@ -95,11 +97,12 @@ def test_staircase_known_slope(run):
         _close(p["wu"][y_edge, lo:hi], neg)
 
 
-def test_vertical_staircase_is_the_transposed_one():
+@pytest.mark.parametrize("mode", ["article", "fit"])
+def test_vertical_staircase_is_the_transposed_one(mode):
     top = [3 + x // 4 for x in range(24)]
     img = profile_image(top, h=12)
-    p = planes(img, refine=False)
-    pt = planes(np.ascontiguousarray(img.transpose(1, 0, 2)), refine=False)
+    p = planes(img, refine=False, mode=mode)
+    pt = planes(np.ascontiguousarray(img.transpose(1, 0, 2)), refine=False, mode=mode)
     assert np.array_equal(pt["wr"], p["wd"].T) and np.array_equal(pt["wl"], p["wu"].T)
     assert np.array_equal(pt["wd"], p["wr"].T) and np.array_equal(pt["wu"], p["wl"].T)
 
@@ -110,14 +113,14 @@ def test_line_end():
     img = np.zeros((16, W, 4), np.uint8)
     img[..., 3] = 255
     img[8, 6:26, :3] = WHITE
-    p = planes(img, refine=False)
+    p = planes(img, refine=False, mode="article")
     # top edge (line 7): the silhouette dips into row 8: the bar takes black from above
     pos, neg = areas(polyline([(6, -0.5), (16, 0.0), (26, -0.5)]), 6, 26)
     _close(p["wu"][8, 6:26], neg)
     # bottom edge (line 8): rises into row 8: the bar takes black from below
     pos, neg = areas(polyline([(6, 0.5), (16, 0.0), (26, 0.5)]), 6, 26)
     _close(p["wd"][8, 6:26], pos)
-    out = gpgpu_fx.mlaa(img, refine=False)
+    out = gpgpu_fx.mlaa(img, refine=False, mode="article")
     assert out[8, 6, 0] < 160 and out[8, 16, 0] >= 240  # ends darkened, middle nearly kept
 
 
@@ -152,13 +155,13 @@ def test_max_search_limits_the_shape():
     # they see a straight edge 8 px beyond themselves
     top = [7] * 4 + [8] * (W - 4)
     img = profile_image(top)
-    p = planes(img, refine=False, max_search=8)
+    p = planes(img, refine=False, max_search=8, mode="article")
     assert p["wd"][7, 4 + 8:].max() == 0
     for x in range(4, 12):
         pos, _ = areas(polyline([(4, 0.5), (x + 9, 0.0)]), x, x + 1)
         _close(p["wd"][7, x:x + 1], pos)
-    r = ref.mlaa(img, max_search=8, refine=False)
-    assert np.abs(gpgpu_fx.mlaa(img, max_search=8, refine=False).astype(int) - r).max() <= 1
+    r = ref.mlaa(img, max_search=8, refine=False, mode="article")
+    assert np.abs(gpgpu_fx.mlaa(img, max_search=8, refine=False, mode="article").astype(int) - r).max() <= 1
 
 
 # -- kernel vs the numpy reference --------------------------------------------------------
@@ -171,29 +174,47 @@ def _scenes():
     return sc + [noise, np.dstack([blocks, blocks // 2, 255 - blocks, np.full_like(blocks, 255)])]
 
 
+@pytest.mark.parametrize("mode", ["article", "fit"])
 @pytest.mark.parametrize("edges", ["color", "luma"])
 @pytest.mark.parametrize("refine", [False, True])
-def test_kernel_matches_reference_uint8(edges, refine):
+def test_kernel_matches_reference_uint8(edges, refine, mode):
     for img in _scenes():
         for ms in (4, 64):
-            out = gpgpu_fx.mlaa(img, edges=edges, refine=refine, max_search=ms)
-            r = ref.mlaa(img, edges=edges, refine=refine, max_search=ms)
+            out = gpgpu_fx.mlaa(img, edges=edges, refine=refine, max_search=ms, mode=mode)
+            r = ref.mlaa(img, edges=edges, refine=refine, max_search=ms, mode=mode)
             assert out.dtype == np.uint8 and out.shape == img.shape
             assert np.abs(out.astype(int) - r.astype(int)).max() <= 1
 
 
+def _fit_cases():
+    return [s.aliased for s in shapes2d.shapes(48)] + [s.aliased for s in shapes2d.validation(48)] + _scenes()
+
+
+def test_fit_weights_match_reference():
+    # the kernel's weight planes are the reference's to one 1/255 rounding step (float32
+    # against float64 areas), and its blend is the reference's blend of those planes
+    for img in _fit_cases():
+        p = planes(img)
+        w = ref.fit_weights(ref.discontinuities(img), ref.luma(img), 16)
+        for k in ("wd", "wu", "wr", "wl"):
+            assert np.abs(p[k].astype(int) - w[k]).max() <= 1, k
+        mine = ref.blend(img, ref.select_weights({k: p[k] for k in ("wd", "wu", "wr", "wl")}))
+        assert np.array_equal(gpgpu_fx.mlaa(img), mine)
+
+
+@pytest.mark.parametrize("mode", ["article", "fit"])
 @pytest.mark.parametrize("channels", [1, 3, 4])
-def test_kernel_matches_reference_float_and_channels(channels):
+def test_kernel_matches_reference_float_and_channels(channels, mode):
     for img in _scenes()[:3] + _scenes()[-1:]:
         f = (img[..., :channels].astype(np.float32) / 255.0) * 3.0  # HDR: values up to 3
         f = f[..., 0] if channels == 1 else np.ascontiguousarray(f)
-        out = gpgpu_fx.mlaa(f, threshold=48)  # 48 on the display scale = 16/255 of the x3 data
-        r = ref.mlaa(f, threshold=48)
+        out = gpgpu_fx.mlaa(f, threshold=48, mode=mode)  # 48 on the display scale = 16/255 of the x3 data
+        r = ref.mlaa(f, threshold=48, mode=mode)
         assert out.dtype == np.float32 and out.shape == f.shape
         assert np.abs(out - r).max() <= 3.0 / 255.0  # one weight step on a 0-3 range
         u8 = np.ascontiguousarray(img[..., :channels])
         u8 = u8[..., 0] if channels == 1 else u8
-        assert np.abs(gpgpu_fx.mlaa(u8).astype(int) - ref.mlaa(u8).astype(int)).max() <= 1
+        assert np.abs(gpgpu_fx.mlaa(u8, mode=mode).astype(int) - ref.mlaa(u8, mode=mode).astype(int)).max() <= 1
 
 
 def test_float_threshold_is_on_the_display_scale():
@@ -237,7 +258,7 @@ def test_depth_edges():
 
 def test_bad_parameters():
     img = np.zeros((8, 8, 4), np.uint8)
-    for kw in ({"threshold": 0}, {"edges": "normal"}, {"max_search": 0}, {"vertical": "x"}):
+    for kw in ({"threshold": 0}, {"edges": "normal"}, {"max_search": 0}, {"vertical": "x"}, {"mode": "smaa"}):
         with pytest.raises(UsageError):
             gpgpu_fx.mlaa(img, **kw)
     with pytest.raises(UsageError):
@@ -246,15 +267,16 @@ def test_bad_parameters():
 
 # -- the transposing optimisation: bit-exact --------------------------------------------
 
-def test_vertical_pass_equals_transpose_horizontal_transpose_back():
+@pytest.mark.parametrize("mode", ["article", "fit"])
+def test_vertical_pass_equals_transpose_horizontal_transpose_back(mode):
     for img in _scenes():
         for refine in (False, True):
-            ps = {v: planes(img, refine=refine, max_search=6, vertical=v)
+            ps = {v: planes(img, refine=refine, max_search=6, vertical=v, mode=mode)
                   for v in ("direct", "transpose", "explicit")}
             for k in ("wr", "wl", "wd", "wu", "flags"):
                 assert np.array_equal(ps["direct"][k], ps["transpose"][k]), k
                 assert np.array_equal(ps["direct"][k], ps["explicit"][k]), k
-            outs = [gpgpu_fx.mlaa(img, refine=refine, vertical=v) for v in ("direct", "transpose", "explicit")]
+            outs = [gpgpu_fx.mlaa(img, refine=refine, vertical=v, mode=mode) for v in ("direct", "transpose", "explicit")]
             assert np.array_equal(outs[0], outs[1]) and np.array_equal(outs[0], outs[2])
 
 
@@ -267,10 +289,11 @@ def test_transpose_kernel_gives_flags_of_transposed_image():
         assert np.array_equal(p["luma"].T, pt["luma"])
 
 
-def test_mlaa_commutes_with_transpose():
+@pytest.mark.parametrize("mode", ["article", "fit"])
+def test_mlaa_commutes_with_transpose(mode):
     for img in _scenes():
         t = np.ascontiguousarray(img.transpose(1, 0, 2))
-        assert np.array_equal(gpgpu_fx.mlaa(t), gpgpu_fx.mlaa(img).transpose(1, 0, 2))
+        assert np.array_equal(gpgpu_fx.mlaa(t, mode=mode), gpgpu_fx.mlaa(img, mode=mode).transpose(1, 0, 2))
 
 
 # -- debug view -------------------------------------------------------------------------
@@ -333,24 +356,31 @@ def test_antialiased_text_stability():
     img = np.full((64, 200, 3), 235, np.uint8)
     cv2.putText(img, "MLAA aa text 0123", (4, 40), cv2.FONT_HERSHEY_SIMPLEX, 0.8, (20, 20, 20), 1, cv2.LINE_AA)
     change = {}
-    for refine in (False, True):
-        out = gpgpu_fx.mlaa(img, refine=refine)
-        away = _away_from_edges(planes(img)["flags"])
-        d = np.abs(out.astype(np.float64) - img).mean(axis=2)
-        assert d[away].mean() <= 0.5
-        change[refine] = d.mean()
-    # the stitching refinement alters the already smooth glyph edges less
-    assert change[True] < 0.75 * change[False]
+    for mode in ("article", "fit"):
+        for refine in (False, True):
+            out = gpgpu_fx.mlaa(img, refine=refine, mode=mode)
+            away = _away_from_edges(planes(img)["flags"])
+            d = np.abs(out.astype(np.float64) - img).mean(axis=2)
+            assert d[away].mean() <= 0.5
+            change[mode, refine] = d.mean()
+    # the stitching refinement alters the already smooth glyph edges less; mode "fit"
+    # (which blends one direction per pixel and keeps corners) less than the article
+    assert change["article", True] < 0.75 * change["article", False]
+    assert change["fit", True] < change["fit", False]
+    assert change["fit", True] < 0.5 * change["article", True]
 
 
-def test_refinement_blurs_soft_steps_less():
-    # a 2x2-supersampled (partly antialiased) wedge: the refinement leaves more of the
-    # existing soft steps alone than plain MLAA does, measured against 8x8 ground truth
+@pytest.mark.parametrize("mode, ss", [("article", 2), ("fit", 3)])
+def test_refinement_blurs_soft_steps_less(mode, ss):
+    # an ss x ss-supersampled (partly antialiased) wedge: the refinement leaves more of
+    # the existing soft steps alone than plain MLAA does, measured against 8x8 ground
+    # truth (mode "fit": on 3x3 input; on 2x2 input its refinement costs PSNR, which the
+    # benchmark's soft-input curve shows)
     ins = shapes2d.half_plane(14.0, 24.1, 24.3)
-    soft = shapes2d.colorize(shapes2d.rasterize(ins, 48, 48, 2))
+    soft = shapes2d.colorize(shapes2d.rasterize(ins, 48, 48, ss))
     truth = shapes2d.colorize(shapes2d.rasterize(ins, 48, 48, 8))
-    plain = gpgpu_fx.mlaa(soft, refine=False)
-    refined = gpgpu_fx.mlaa(soft, refine=True)
+    plain = gpgpu_fx.mlaa(soft, refine=False, mode=mode)
+    refined = gpgpu_fx.mlaa(soft, refine=True, mode=mode)
     ch_plain = np.abs(plain.astype(int) - soft).sum()
     ch_ref = np.abs(refined.astype(int) - soft).sum()
     assert ch_ref < ch_plain
@@ -369,21 +399,25 @@ def test_subpixel_pan_stability():
 
 def test_subpixel_features_are_reported_not_recovered():
     # MLAA cannot recover features thinner than a pixel: its edge-PSNR gain on 0.5 px
-    # lines is far below the gain on wedges, and an isolated pixel is blended away
+    # lines is far below the gain on wedges; the article's blends an isolated pixel away,
+    # mode "fit" dims it (a dot is a bump on all four sides, blended one pass at a time)
     sc = {s.name: s for s in shapes2d.shapes(64)}
 
-    def gain(name):
+    def gain(name, mode):
         s = sc[name]
-        return (quality.edge_psnr(gpgpu_fx.mlaa(s.aliased), s.truth, s.aliased)
+        return (quality.edge_psnr(gpgpu_fx.mlaa(s.aliased, mode=mode), s.truth, s.aliased)
                 - quality.edge_psnr(s.aliased, s.truth, s.aliased))
 
-    assert gain("wedge 10 deg") > 4.0
-    assert gain("line 0.5px 30 deg") < 1.0
+    assert gain("wedge 10 deg", "article") > 4.0
+    assert gain("line 0.5px 30 deg", "article") < 1.0
+    assert gain("line 0.5px 30 deg", "fit") < 0.5 * gain("wedge 10 deg", "fit")
     dot = np.zeros((9, 9, 4), np.uint8)
     dot[..., 3] = 255
     dot[4, 4, :3] = 255
-    out = gpgpu_fx.mlaa(dot)
+    out = gpgpu_fx.mlaa(dot, mode="article")
     assert out[4, 4, 0] <= 4  # four U's of area 1/4 each (in 1/255 steps): the dot is gone
+    out = gpgpu_fx.mlaa(dot)
+    assert 128 < out[4, 4, 0] < 255
 
 
 # -- command line -------------------------------------------------------------------------
@@ -441,3 +475,98 @@ def test_registered_for_pipelines():
     spec = get("mlaa")
     assert spec.inputs == ("image",) and spec.optional_inputs == ("depth",)
     assert {"threshold", "edges", "show_edges", "max_search", "refine"} <= set(spec.params)
+
+
+# -- mode "fit": what it adds over the article --------------------------------------------
+
+def _gain(out, s):
+    return quality.edge_psnr(out, s.truth, s.aliased) - quality.edge_psnr(s.aliased, s.truth, s.aliased)
+
+
+def test_fit_leaves_already_exact_images_alone():
+    # on-grid geometry (aliased == truth): rectangles, blocky text with 3 px strokes and
+    # an 8 px checkerboard (X junctions of thick squares) come out unchanged; the
+    # article's rounds every corner but the checkerboard's
+    exact = [s for s in shapes2d.validation(96) if s.kind == "exact" and "1 px" not in s.name
+             and "rectangles" not in s.name]
+    rect = np.zeros((96, 96, 4), np.uint8)
+    rect[..., 3] = 255
+    rect[20:70, 15:80, :3] = (240, 200, 40)
+    for img in [s.aliased for s in exact] + [rect]:
+        assert np.array_equal(gpgpu_fx.mlaa(img), img)
+    for img in [s.aliased for s in exact if "checker" not in s.name] + [rect]:
+        assert not np.array_equal(gpgpu_fx.mlaa(img, mode="article"), img)
+
+
+def test_fit_45_degree_staircase_takes_one_eighth():
+    # a 45 degree staircase: both passes see the same steps; blended once, each pixel
+    # beside a step takes the 1/8 its corner triangle covers (the article's takes 1/4)
+    top = [3 + x for x in range(20)]
+    img = profile_image(top, h=26)
+    d = gpgpu_fx.mlaa(img)[..., 0].astype(int) - img[..., 0]
+    inner = d[5:20, 2:18]
+    assert set(np.unique(inner)) == {-32, 0, 32}
+    assert (gpgpu_fx.mlaa(img, mode="article")[5:20, 2:18, 0].astype(int) - img[5:20, 2:18, 0]).max() == 64
+
+
+@pytest.mark.parametrize("angle", [3.0, 7.0, 45.0, 80.0])
+def test_fit_follows_thin_lines(angle):
+    # a 1 px line: its two edges are adjacent and its stairs meet at X junctions; the
+    # article's merges them and the line fades (gain below 0 dB), mode "fit" follows the
+    # one-pixel-thick diagonal and gains; the 45 degree line keeps its core
+    c = 48.137
+    s = shapes2d.render("l", shapes2d.line(1.0, angle, c, c, 76.8), 96)
+    assert _gain(gpgpu_fx.mlaa(s.aliased, mode="article"), s) < 1.0
+    assert _gain(gpgpu_fx.mlaa(s.aliased), s) > 3.0
+    if angle == 45.0:
+        on = s.aliased[..., 0] == 240
+        assert gpgpu_fx.mlaa(s.aliased)[on, 0].min() > 160
+
+
+def test_fit_validation_set():
+    # the held-out shapes (other angles, colours, clipped shapes, glyphs, crossings):
+    # no case gets worse than no antialiasing, and the pooled gain is far above the
+    # article's
+    pooled = {}
+    for mode in ("article", "fit"):
+        e_none = e_out = 0.0
+        for s in shapes2d.validation(96):
+            m = quality.edge_mask(s.truth, s.aliased)
+            if not m.any():
+                continue
+            out = gpgpu_fx.mlaa(s.aliased, mode=mode)
+            if mode == "fit":
+                assert _gain(out, s) > -0.05, s.name
+            e_out += quality.mse(out, s.truth, m) * m.sum()
+            e_none += quality.mse(s.aliased, s.truth, m) * m.sum()
+        pooled[mode] = 10 * np.log10(e_none / e_out)
+    assert pooled["fit"] > pooled["article"] + 3.0
+
+
+def test_fit_bars_on_the_shared_smaa_cases(shared_data):
+    # issue #13's bars on the 33 cases beside SMAA 1x outputs (figures in the benchmark)
+    import json
+
+    from gpgpu_fx.io import read_image
+
+    d = shared_data / "mlaa"
+    if not (d / "smaa.json").is_file():
+        pytest.skip("shared MLAA data not present")
+    j = json.loads((d / "smaa.json").read_text())
+    e_none = e_out = 0.0
+    gains = []
+    for c in j["cases"]:
+        al = np.asarray(read_image(d / f"{c['file']}.aliased.png"))
+        gt = np.asarray(read_image(d / f"{c['file']}.truth.png"))
+        out = gpgpu_fx.mlaa(al)
+        if c["edge_pixels"] == 0:
+            assert quality.rmse(out[..., :3], gt[..., :3]) <= c["smaa_high_rmse_lsb_vs_truth"]
+            continue
+        m = quality.edge_mask(gt, al)
+        gains.append(quality.edge_psnr(out, gt, al) - c["no_aa_edge_psnr"])
+        e_out += quality.mse(out, gt, m) * m.sum()
+        e_none += c["no_aa_sq_err"]
+    s = j["summary"]["smaa_high"]
+    assert 10 * np.log10(e_none / e_out) >= s["pooled_gain_db"]
+    assert np.mean(gains) >= s["mean_gain_db"]
+    assert min(gains) > 0.0

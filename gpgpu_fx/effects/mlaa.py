@@ -21,6 +21,7 @@ from ..runtime import Device
 
 EDGE_MODES = {"color": 0, "luma": 1, "depth": 2}
 VERTICAL_MODES = ("transpose", "direct", "explicit")
+MODES = {"fit": 1, "article": 0}
 DEFAULT_MAX_SEARCH = 64
 FLAG_H, FLAG_V = 1, 2
 _TBAND = 16  # rows per work-item of mlaa_transpose (TBAND in mlaa.cl)
@@ -49,10 +50,10 @@ class _Planes:
             t.release()
 
 
-def _options(pix: int, ch: int, edges: str) -> str:
-    # pixel layout and channel count are build options (one program per layout, the
+def _options(pix: int, ch: int, edges: str, mode: str = "fit") -> str:
+    # pixel layout, channel count and mode are build options (one program per layout, the
     # loops unroll); sizes stay kernel arguments
-    return f"-DPIX={pix} -DCH={ch} -DEDGES={EDGE_MODES[edges]}"
+    return f"-DPIX={pix} -DCH={ch} -DEDGES={EDGE_MODES[edges]} -DMODE={MODES[mode]}"
 
 
 def _pix_kind(img: DeviceImage) -> int:
@@ -64,7 +65,10 @@ def _pix_kind(img: DeviceImage) -> int:
     raise UsageError(f"mlaa supports uint8 and float32 images (float16 via numpy), not {img.dtype}")
 
 
-def _check(threshold: float, edges: str, max_search: int, vertical: str, depth_threshold: float) -> None:
+def _check(threshold: float, edges: str, max_search: int, vertical: str, depth_threshold: float,
+           mode: str = "fit") -> None:
+    if mode not in MODES:
+        raise UsageError(f"unknown mlaa mode {mode!r}; choose one of {', '.join(MODES)}")
     if edges not in EDGE_MODES:
         raise UsageError(f"unknown mlaa edge mode {edges!r}; choose one of {', '.join(EDGE_MODES)}")
     if vertical not in VERTICAL_MODES:
@@ -79,7 +83,7 @@ def _check(threshold: float, edges: str, max_search: int, vertical: str, depth_t
 
 def _passes(src: DeviceImage, depth: DeviceImage | None, threshold: float, edges: str,
             max_search: int, refine: bool, depth_threshold: float, vertical: str,
-            weights: bool = True) -> _Planes:
+            weights: bool = True, mode: str = "fit") -> _Planes:
     """Flags and (unless ``weights`` is False) the packed weight plane, on the device.
 
     ``vertical``: ``"transpose"`` runs the horizontal code on the transposed flags and
@@ -90,7 +94,7 @@ def _passes(src: DeviceImage, depth: DeviceImage | None, threshold: float, edges
     dev = src.device
     pix = _pix_kind(src)
     h, w, ch = src.height, src.width, src.channels
-    opts = _options(pix, ch, edges)
+    opts = _options(pix, ch, edges, mode)
     loc = (_local(dev),)
     i32, u32 = np.int32, np.uint32
     temps: list = []
@@ -108,13 +112,16 @@ def _passes(src: DeviceImage, depth: DeviceImage | None, threshold: float, edges
                label="mlaa edges")
     if not weights:
         return _Planes(fl, lu, None, temps)
-    kw = dev.kernel("mlaa.cl", "mlaa_weights", opts)
+    fit = mode == "fit"
+    kw = dev.kernel("mlaa.cl", "mlaa_weights_fit" if fit else "mlaa_weights", opts)
+    # mode "fit" compares 8-bit lumas at X junctions: |d| < threshold, d whole
+    extra = (i32(int(np.ceil(threshold))),) if fit else ()
 
     def edge_pass(flags, n, nl, strides, lstrides, out, ostrides, obytes, bits, label):
-        # one mlaa_weights launch: `nl` edge lines of `n` pixels, a work-item per line
+        # one weights launch: `nl` edge lines of `n` pixels, a work-item per line
         dev.launch(kw, (nl,), loc, flags.buffer, lu.buffer, out.buffer, i32(n), i32(nl),
                    *(i32(v) for v in (*strides, *lstrides, *ostrides, *obytes)),
-                   u32(bits[0]), u32(bits[1]), i32(max_search), i32(bool(refine)), label=label)
+                   u32(bits[0]), u32(bits[1]), i32(max_search), i32(bool(refine)), *extra, label=label)
 
     # horizontal pass: edge lines between rows; bytes 0 (from below) and 1 (from above)
     edge_pass(fl, w, h, (1, w), (1, w), wts, (1, w), (4, 0, 1), (FLAG_H, FLAG_V), "mlaa horizontal")
@@ -177,6 +184,7 @@ def mlaa(
     refine: bool = True,
     depth_threshold: float = 0.1,
     vertical: Literal["transpose", "direct", "explicit"] = "transpose",
+    mode: Literal["fit", "article"] = "fit",
     device: Device | None = None,
 ):
     """Morphological antialiasing (Reshetov 2009; Intel's CPU MLAA article).
@@ -184,6 +192,13 @@ def mlaa(
     Finds discontinuities between neighbouring pixels, recognises the L, Z and U shapes
     they form, and blends each pixel on a silhouette with its neighbour across it by
     the area the reconstructed silhouette line cuts off.
+
+    ``mode="fit"`` (the default) adds what the article lacks: runs split at X junctions
+    whose one-pixel-thick diagonal is followed as a line (thin lines and 45 degree
+    staircases), sharp corners where a crossing edge goes on past a step (on-grid
+    geometry and text stay exact), staircase lines fitted through up to four step
+    midpoints, and one blending direction per pixel. ``mode="article"`` is the article's
+    algorithm as it was first implemented here.
 
     Parameters
     ----------
@@ -218,6 +233,9 @@ def mlaa(
         (aliased) steps; on 3x3-supersampled shapes it keeps 2.3 dB more PSNR.
     depth_threshold
         Relative depth difference that makes a discontinuity (``edges="depth"``).
+    mode
+        ``"fit"`` or ``"article"`` (see above); both have numpy references in
+        :mod:`gpgpu_fx.reference.mlaa`.
     vertical
         ``"transpose"`` (the article's optimisation: the horizontal code on the
         transposed flags, results written at their transposed-back positions),
@@ -232,16 +250,16 @@ def mlaa(
     numpy.ndarray or DeviceImage
         Same shape, kind and dtype as ``image``.
     """
-    _check(threshold, edges, max_search, vertical, depth_threshold)
+    _check(threshold, edges, max_search, vertical, depth_threshold, mode)
     io, src, d, half = _prepare(image, depth, edges, device)
     dev = io.device
     pix = _pix_kind(src)
     h, w, ch = src.height, src.width, src.channels
-    opts = _options(pix, ch, edges)
+    opts = _options(pix, ch, edges, mode)
     if show_edges and ch < 3:
         return _show_gray(io, src, d, threshold, edges, depth_threshold, half)
     pl = _passes(src, d, threshold, edges, max_search, refine, depth_threshold, vertical,
-                 weights=not show_edges)
+                 weights=not show_edges, mode=mode)
     out = io.output(src.shape, src.dtype)
     loc = (_local(dev),)
     if show_edges:
@@ -271,7 +289,7 @@ def _show_gray(io: EffectIO, src: DeviceImage, d, threshold, edges, depth_thresh
 
 def planes(image, threshold: float = 16, edges: str = "color", depth=None,
            max_search: int = DEFAULT_MAX_SEARCH, refine: bool = True, depth_threshold: float = 0.1,
-           vertical: str = "transpose", device: Device | None = None) -> dict[str, np.ndarray]:
+           vertical: str = "transpose", mode: str = "fit", device: Device | None = None) -> dict[str, np.ndarray]:
     """The intermediate planes as numpy (for tests and debugging).
 
     Returns
@@ -279,11 +297,12 @@ def planes(image, threshold: float = 16, edges: str = "color", depth=None,
     dict
         ``flags`` (bit 0: differs from the pixel below, bit 1: from the right one) and
         the blend weights in 1/255 ``wd``, ``wu``, ``wr``, ``wl`` (share taken from the
-        pixel below, above, right, left), each ``H x W`` uint8.
+        pixel below, above, right, left), each ``H x W`` uint8 (for mode "fit", before
+        the blending pass picks one direction per pixel).
     """
-    _check(threshold, edges, max_search, vertical, depth_threshold)
+    _check(threshold, edges, max_search, vertical, depth_threshold, mode)
     io, src, d, _ = _prepare(image, depth, edges, device)
-    p = _passes(src, d, threshold, edges, max_search, refine, depth_threshold, vertical)
+    p = _passes(src, d, threshold, edges, max_search, refine, depth_threshold, vertical, mode=mode)
     wts = p.wts.to_numpy()
     out = {"flags": p.fl.to_numpy().copy(), "luma": p.lu.to_numpy().copy()}
     for j, name in enumerate(("wd", "wu", "wr", "wl")):

@@ -127,6 +127,132 @@ def shapes(size: int = 96, quick: bool = False, dtype=np.uint8, colors=HIGH_CONT
     return out
 
 
+def polygon(points) -> Inside:
+    """Inside test of a convex polygon (vertices in either order)."""
+    pts = [(float(a), float(b)) for a, b in points]
+
+    def f(x, y):
+        pos = np.ones(np.broadcast(x, y).shape, bool)
+        neg = pos.copy()
+        for (ax, ay), (bx, by) in zip(pts, pts[1:] + pts[:1]):
+            cr = (bx - ax) * (y - ay) - (by - ay) * (x - ax)
+            pos &= cr > 0
+            neg &= cr < 0
+        return pos | neg
+
+    return f
+
+
+def rotated_rect(cx: float, cy: float, w: float, h: float, angle_deg: float) -> Inside:
+    """A ``w`` x ``h`` rectangle centred on (cx, cy), rotated by ``angle_deg``."""
+    t = np.radians(angle_deg)
+    c, s = np.cos(t), np.sin(t)
+    corners = [(-w / 2, -h / 2), (w / 2, -h / 2), (w / 2, h / 2), (-w / 2, h / 2)]
+    return polygon([(cx + c * a - s * b, cy + s * a + c * b) for a, b in corners])
+
+
+def union(*parts: Inside) -> Inside:
+    def f(x, y):
+        acc = np.zeros(np.broadcast(x, y).shape, bool)
+        for p in parts:
+            acc |= p(x, y)
+        return acc
+
+    return f
+
+
+def intersection(*parts: Inside) -> Inside:
+    def f(x, y):
+        acc = np.ones(np.broadcast(x, y).shape, bool)
+        for p in parts:
+            acc &= p(x, y)
+        return acc
+
+    return f
+
+
+# 5 x 7 glyph bitmaps (a made-up blocky font): strokes one cell wide
+GLYPHS = {
+    "A": ("01110", "10001", "10001", "11111", "10001", "10001", "10001"),
+    "K": ("10001", "10010", "10100", "11000", "10100", "10010", "10001"),
+    "M": ("10001", "11011", "10101", "10101", "10001", "10001", "10001"),
+    "S": ("01111", "10000", "10000", "01110", "00001", "00001", "11110"),
+    "X": ("10001", "10001", "01010", "00100", "01010", "10001", "10001"),
+    "Z": ("11111", "00001", "00010", "00100", "01000", "10000", "11111"),
+    "4": ("00010", "00110", "01010", "10010", "11111", "00010", "00010"),
+}
+
+
+def glyphs(text: str, x0: float, y0: float, cell: float, angle_deg: float = 0.0) -> Inside:
+    """Blocky text: each glyph cell a ``cell``-sized square (on the pixel grid when
+    ``cell`` and the origin are whole numbers and the angle is 0), rotated about (x0, y0)."""
+    t = np.radians(angle_deg)
+    c, s = np.cos(t), np.sin(t)
+    cells = [(6 * k + j, i) for k, ch in enumerate(text) for i, row in enumerate(GLYPHS[ch])
+             for j, v in enumerate(row) if v == "1"]
+    cj = np.array([a for a, _ in cells], np.float64)
+    ci = np.array([b for _, b in cells], np.float64)
+
+    def f(x, y):
+        dx, dy = x - x0, y - y0
+        u, v = (c * dx + s * dy) / cell, (-s * dx + c * dy) / cell
+        acc = np.zeros(np.broadcast(x, y).shape, bool)
+        for a, b in zip(cj, ci):
+            acc |= (u >= a) & (u < a + 1) & (v >= b) & (v < b + 1)
+        return acc
+
+    return f
+
+
+# colour pairs of the validation set (foreground, background), other than the shapes set's
+VALIDATION_COLORS = (((250, 250, 250), (10, 10, 10)), ((200, 30, 30), (235, 235, 220)),
+                     ((30, 60, 160), (150, 150, 150)), ((60, 200, 90), (40, 20, 60)))
+
+
+def validation(size: int = 96) -> list[ShapeScene]:
+    """A held-out set for MLAA, built from other shapes than :func:`shapes`: half-planes
+    and 1 px lines at other angles, other colours, circles off-centre, rotated and on-grid
+    rectangles, clipped shapes, blocky glyphs (on the grid, where any change is damage,
+    and rotated), crossing lines and a checkerboard. Kinds: wedge, circle, line, crossing,
+    corner, glyph, exact (aliased equals truth)."""
+    c = size / 2 + 0.213
+    cols = VALIDATION_COLORS
+    out = []
+
+    def add(name, inside, kind, k):
+        out.append(render(name, inside, size, kind, colors=cols[k % len(cols)]))
+
+    for k, a in enumerate((13.0, 40.0, 50.0, 67.0, 85.0)):
+        add(f"half-plane {a:g} deg", half_plane(a, c, c - 0.17), "wedge", k)
+    for k, r in enumerate((4.5, 9.0, 18.0, 33.0)):
+        add(f"circle r={r:g}", disc(r, c + 0.31, c + 0.44), "circle", k + 1)
+    for k, (wd, a) in enumerate(((1.0, 3.0), (1.0, 15.0), (1.0, 40.0), (1.0, 50.0), (1.0, 80.0),
+                                 (0.75, 20.0), (1.25, 50.0), (3.0, 22.0))):
+        add(f"line {wd:g}px {a:g} deg", line(wd, a, c, c, 0.8 * size), "line", k + 2)
+    add("lines crossing 1px 20/110 deg", union(line(1.0, 20.0, c, c, 0.8 * size),
+                                               line(1.0, 110.0, c, c, 0.8 * size)), "crossing", 0)
+    add("lines crossing 1px 45/135 deg", union(line(1.0, 45.0, c, c, 0.8 * size),
+                                               line(1.0, 135.0, c, c, 0.8 * size)), "crossing", 1)
+    add("lines crossing 2px 0/90 deg", union(line(2.0, 0.0, c, c, 0.8 * size),
+                                             line(2.0, 90.0, c, c, 0.8 * size)), "crossing", 2)
+    add("rotated square 25 deg", rotated_rect(c, c, 0.5 * size, 0.5 * size, 25.0), "corner", 3)
+    add("rotated rectangle 40 deg", rotated_rect(c, c, 0.6 * size, 0.25 * size, 40.0), "corner", 0)
+    add("triangle", polygon([(0.2 * size, 0.8 * size), (0.5 * size + 0.3, 0.15 * size), (0.85 * size, 0.7 * size)]),
+        "corner", 1)
+    add("half-disc (clipped)", intersection(disc(0.35 * size, c, c), half_plane(0.0, c, c)), "corner", 2)
+    add("disc clipped by a 30 deg edge", intersection(disc(0.35 * size, c, c), half_plane(30.0, c, c - 5.1)),
+        "corner", 3)
+    add("glyphs rotated 12 deg", glyphs("AKMS", 8.3, 30.2, 3.5, 12.0), "glyph", 0)
+    add("glyphs rotated 3 deg", glyphs("XZ4", 10.1, 24.7, 4.0, 3.0), "glyph", 1)
+    add("glyphs on the grid", glyphs("AKMS", 8, 30, 3), "exact", 2)
+    add("glyphs on the grid, 1 px strokes", glyphs("XZ4M", 6, 30, 1), "exact", 3)
+    add("rectangles on the grid", union(polygon([(10, 10), (10, 40), (50, 40), (50, 10)]),
+                                        polygon([(60, 55), (60, 58), (90, 58), (90, 55)]),
+                                        polygon([(20, 60), (20, 90), (21, 90), (21, 60)])), "exact", 0)
+    add("checkerboard 8 px", lambda x, y: ((np.floor(x / 8) + np.floor(y / 8)) % 2) == 0, "exact", 1)
+    return out
+
+
 def composite_scene(size: int = 128) -> Inside:
     """Several shapes in one frame (for pan sequences)."""
     parts = [
