@@ -19,7 +19,8 @@
 //   mlaa_show        the article's "show found edges" debug view.
 //
 // Build options: -DPIX=0 packed RGBA8 (one uint per pixel), 1 interleaved 8-bit with `ch`
-// channels, 2 interleaved float32 with `ch` channels. -DEDGES=0 colour, 1 luma, 2 depth.
+// channels, 2 interleaved float32 with `ch` channels, 3 interleaved half (moved with
+// vload_half / vstore_half, float arithmetic: PoCL has no cl_khr_fp16, see docs/pocl.md). -DEDGES=0 colour, 1 luma, 2 depth.
 #include "common.h"
 
 #define FLAG_H 1u
@@ -44,25 +45,39 @@ inline colT load_col(__global const uint* src, int i) {
 typedef int4 colT;
 #define SRC_T uchar
 #define CV(v) ((int)(v))
+#define VAL_T int
 #else
 typedef float4 colT;
-#define SRC_T float
 #define CV(v) (v)
+#define VAL_T float
+#if PIX == 3
+#define SRC_T half
+#else
+#define SRC_T float
+#endif
+#endif
+// element access: half data only through vload_half / vstore_half
+#if PIX == 3
+#define LD(p, i) vload_half((i), (p))
+#define ST(p, i, v) vstore_half((v), (i), (p))
+#else
+#define LD(p, i) ((p)[i])
+#define ST(p, i, v) ((p)[i] = (v))
 #endif
 inline colT load_col(__global const SRC_T* src, int i) {
-    __global const SRC_T* p = src + i * CH;
+    int b = i * CH;
 #if CH >= 3
-    return (colT)(CV(p[0]), CV(p[1]), CV(p[2]), CH > 3 ? CV(p[3]) : CV(0));
+    return (colT)(CV(LD(src, b)), CV(LD(src, b + 1)), CV(LD(src, b + 2)), CH > 3 ? CV(LD(src, b + 3)) : CV(0));
 #elif CH == 2
-    return (colT)(CV(p[0]), CV(p[0]), CV(p[0]), CV(p[1]));
+    return (colT)(CV(LD(src, b)), CV(LD(src, b)), CV(LD(src, b)), CV(LD(src, b + 1)));
 #else
-    return (colT)(CV(p[0]), CV(p[0]), CV(p[0]), CV(0));
+    return (colT)(CV(LD(src, b)), CV(LD(src, b)), CV(LD(src, b)), CV(0));
 #endif
 }
 #endif
 
 // Comparisons as 0/1 ints combined with | (no short-circuit branches in the loops).
-#if PIX == 2
+#if PIX >= 2
 // BT.601 luma on the natural scale, float images (DIFF_GE brings it to 0-255)
 #define LUMA(c) (0.299f * (c).x + 0.587f * (c).y + 0.114f * (c).z)
 // (no fabs/fmin/clamp calls in per-pixel code: on PoCL they are library calls that
@@ -591,7 +606,7 @@ __kernel void mlaa_blend(__global const SRC_T* restrict src, __global SRC_T* res
 #if PIX == 0
                 vstore16(vload16(0, src + i), 0, dst + i);
 #else
-                for (int k = 0; k < 16 * CH; k++) dst[i * CH + k] = src[i * CH + k];
+                for (int k = 0; k < 16 * CH; k++) ST(dst, i * CH + k, LD(src, i * CH + k));
 #endif
                 x += 16;
                 continue;
@@ -614,15 +629,15 @@ __kernel void mlaa_blend(__global const SRC_T* restrict src, __global SRC_T* res
 #else
         int o = i * CH;
         if (wv == 0u) {
-            for (int k = 0; k < CH; k++) dst[o + k] = src[o + k];
+            for (int k = 0; k < CH; k++) ST(dst, o + k, LD(src, o + k));
             x++;
             continue;
         }
         norm_weights(&wu, &wd, &wl, &wr);
         for (int k = 0; k < CH; k++) {
-            SRC_T c = src[o + k];
-            SRC_T u = wu ? src[o - w * CH + k] : c, d = wd ? src[o + w * CH + k] : c;
-            SRC_T l = wl ? src[o - CH + k] : c, r = wr ? src[o + CH + k] : c;
+            VAL_T c = LD(src, o + k);
+            VAL_T u = wu ? LD(src, o - w * CH + k) : c, d = wd ? LD(src, o + w * CH + k) : c;
+            VAL_T l = wl ? LD(src, o - CH + k) : c, r = wr ? LD(src, o + CH + k) : c;
 #if PIX == 1
             int v = (255 - (wu + wd + wl + wr)) * (int)c + ((wu * (int)u + wd * (int)d) + (wl * (int)l + wr * (int)r));
             dst[o + k] = (uchar)((v + 127) / 255);
@@ -630,7 +645,7 @@ __kernel void mlaa_blend(__global const SRC_T* restrict src, __global SRC_T* res
             // float: mixes of the original values, never clipped
             float v = (float)(255 - (wu + wd + wl + wr)) * c
                       + (((float)wu * u + (float)wd * d) + ((float)wl * l + (float)wr * r));
-            dst[o + k] = v * (1.0f / 255.0f);
+            ST(dst, o + k, v * (1.0f / 255.0f));
 #endif
         }
 #endif
@@ -653,17 +668,17 @@ __kernel void mlaa_show(__global const SRC_T* restrict src, __global SRC_T* rest
         dst[i] = f == 0u ? c : (f == FLAG_H ? (a | 0x0000ff00u) : (f == FLAG_V ? (a | 0x00ff0000u) : (a | 0x000000ffu)));
 #else
 #if PIX == 1
-        const SRC_T one = (SRC_T)255;
+        const VAL_T one = (VAL_T)255;
 #else
-        const SRC_T one = (SRC_T)1.0f;
+        const VAL_T one = (VAL_T)1.0f;
 #endif
         int o = i * CH;
-        for (int k = 0; k < CH; k++) dst[o + k] = src[o + k];
+        for (int k = 0; k < CH; k++) ST(dst, o + k, LD(src, o + k));
 #if CH >= 3  /* the host widens 1-2 channel images to RGB(A) first */
         if (f != 0u) {
-            dst[o] = f == (FLAG_H | FLAG_V) ? one : (SRC_T)0;
-            dst[o + 1] = f == FLAG_H ? one : (SRC_T)0;
-            dst[o + 2] = f == FLAG_V ? one : (SRC_T)0;
+            ST(dst, o, f == (FLAG_H | FLAG_V) ? one : (VAL_T)0);
+            ST(dst, o + 1, f == FLAG_H ? one : (VAL_T)0);
+            ST(dst, o + 2, f == FLAG_V ? one : (VAL_T)0);
         }
 #endif
 #endif

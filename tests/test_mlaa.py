@@ -262,7 +262,7 @@ def test_bad_parameters():
         with pytest.raises(UsageError):
             gpgpu_fx.mlaa(img, **kw)
     with pytest.raises(UsageError):
-        gpgpu_fx.mlaa(np.zeros((8, 8, 4), np.uint16))
+        gpgpu_fx.mlaa(np.zeros((8, 8, 4), np.int32))
 
 
 # -- the transposing optimisation: bit-exact --------------------------------------------
@@ -570,3 +570,73 @@ def test_fit_bars_on_the_shared_smaa_cases(shared_data):
     assert 10 * np.log10(e_none / e_out) >= s["pooled_gain_db"]
     assert np.mean(gains) >= s["mean_gain_db"]
     assert min(gains) > 0.0
+
+
+# -- pixel types and colour ---------------------------------------------------------------
+
+def test_pixel_types_behave_alike():
+    # uint8, uint16, float16 and float32 (numpy and device) find the same shapes and
+    # blend by the same weights: results agree to the types' rounding
+    for s in shapes2d.shapes(48, quick=True) + shapes2d.validation(48)[:6]:
+        u8 = s.aliased
+        f = u8.astype(np.float32) / 255.0
+        o8 = gpgpu_fx.mlaa(u8).astype(np.float64)
+        outs = {"float32": gpgpu_fx.mlaa(f).astype(np.float64) * 255,
+                "float16": gpgpu_fx.mlaa(f.astype(np.float16)).astype(np.float64) * 255,
+                "uint16": gpgpu_fx.mlaa(u8.astype(np.uint16) * 257).astype(np.float64) / 257}
+        for k, o in outs.items():
+            assert np.abs(o - o8).max() <= 1.0, k
+        f16 = f.astype(np.float16)  # (kept alive: a zero-copy DeviceImage reads it in place)
+        hd = gpgpu_fx.mlaa(DeviceImage.from_numpy(f16))
+        assert isinstance(hd, DeviceImage) and hd.dtype == np.float16
+        assert np.array_equal(hd.to_numpy(), gpgpu_fx.mlaa(f16))
+        r = ref.mlaa(f16)
+        assert np.abs(hd.to_numpy().astype(np.float32) - r.astype(np.float32)).max() <= 1.0 / 255 + 1e-3
+
+
+def _linear_edges():
+    # scene-linear: a 20 degree edge from 0.01 to 0.05 (26 -> 63 on an sRGB display) on
+    # the left, one from 5.0 to 5.1 (both white on the display) on the right
+    yy, xx = np.mgrid[:32, :32]
+    low = np.where(yy > 8 + 0.36 * xx, 0.05, 0.01)
+    high = np.where(yy > 8 + 0.36 * xx, 5.1, 5.0)
+    img = np.concatenate([low, np.full((32, 4), 0.01), high], axis=1)
+    return np.ascontiguousarray(np.repeat(img[..., None], 3, axis=2).astype(np.float32))
+
+
+def test_threshold_on_display_referred_values():
+    from gpgpu_fx.io import Image, ImageMeta
+
+    img = _linear_edges()
+    left, right = np.s_[:, :32], np.s_[:, 36:]
+    plain = gpgpu_fx.mlaa(img)  # untagged: values as displayed, 1.0 = 255
+    assert np.array_equal(plain[left], img[left]) and not np.array_equal(plain[right], img[right])
+    tagged = Image(img, ImageMeta(channels=["R", "G", "B"], attributes={"oiio:ColorSpace": ("string", "lin_rec709")}))
+    for out in (gpgpu_fx.mlaa(img, colorspace="lin_rec709"), gpgpu_fx.mlaa(tagged)):
+        assert not np.array_equal(out[left], img[left])  # 0.01 -> 0.05 found and blended
+        assert np.array_equal(out[right], img[right])     # 5.0 -> 5.1: one white on screen
+        # blended in linear: mixes of the two linear values, never outside them
+        assert out[left].min() >= 0.01 - 1e-6 and out[left].max() <= 0.05 + 1e-6
+        assert np.abs(out - ref.mlaa(img, colorspace="lin_rec709")).max() <= 0.1 / 255
+    i16 = img.astype(np.float16)
+    h = gpgpu_fx.mlaa(DeviceImage.from_numpy(i16), colorspace="lin_rec709").to_numpy()
+    assert not np.array_equal(h[left], img[left].astype(np.float16))
+    assert np.array_equal(h[right], img[right].astype(np.float16))
+    with pytest.raises(UsageError, match="colour space"):
+        gpgpu_fx.mlaa(img, colorspace="no such space")
+
+
+def test_cli_colorspace_on_linear_exr(tmp_path):
+    from .conftest import run_cli
+
+    from gpgpu_fx.io import read_image, write_image
+
+    img = _linear_edges()
+    src = tmp_path / "lin.exr"
+    write_image(src, img)
+    r = run_cli("mlaa", str(src), "-o", str(tmp_path / "o.exr"), "--colorspace", "lin_rec709")
+    assert r.returncode == 0, r.stderr
+    out = np.asarray(read_image(tmp_path / "o.exr"), np.float32)
+    assert np.abs(out - gpgpu_fx.mlaa(img, colorspace="lin_rec709")).max() <= 1e-2 * 0.05
+    r = run_cli("mlaa", str(src), "-o", str(tmp_path / "x.exr"), "--colorspace", "nope")
+    assert r.returncode != 0 and "colour space" in r.stderr and "Traceback" not in r.stderr

@@ -41,6 +41,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="maximum search length in pixels along an edge (default 64)")
     p.add_argument("--no-refine", action="store_true",
                    help="turn off the stitching refinement (it only changes already soft steps)")
+    p.add_argument("--colorspace", metavar="NAME", default=None,
+                   help="the input's colour space (an OpenColorIO name: lin_rec709, ACEScg, sRGB, ...); "
+                   "default: the file's oiio:ColorSpace. Edges are then found on the display-referred "
+                   "image (sRGB, clipped), blending stays on the input's values")
+    p.add_argument("--mode", choices=["fit", "article"], default="fit",
+                   help="fit (default): thin lines, corners and fitted staircases; article: the "
+                   "Intel article's algorithm")
     p.add_argument("--channels", metavar="R,G,B",
                    help="colour channels to use (names or a layer prefix); default: R, G, B (and "
                    "A) when the file has them, else all channels (1 to 4)")
@@ -50,7 +57,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from gpgpu_fx.effects.mlaa import mlaa
+    from gpgpu_fx.effects.mlaa import colorspace_of, mlaa
     from gpgpu_fx.errors import UsageError
     from gpgpu_fx.io import read_image, write_image
 
@@ -67,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
     if u16:  # 16-bit integers run as float on 0-1, so the 0-255 threshold means the same
         data = data.astype(np.float32) / 65535.0
     out = mlaa(data, threshold=args.threshold, edges=args.edges, depth=depth,
-               show_edges=args.show_edges, max_search=args.max_search, refine=not args.no_refine)
+               show_edges=args.show_edges, max_search=args.max_search, refine=not args.no_refine,
+               mode=args.mode, colorspace=args.colorspace or colorspace_of(img))
     if u16:
         out = np.clip(np.round(out * 65535.0), 0, 65535).astype(np.uint16)
     meta = img.meta

@@ -57,12 +57,52 @@ def _options(pix: int, ch: int, edges: str, mode: str = "fit") -> str:
 
 
 def _pix_kind(img: DeviceImage) -> int:
-    """PIX of mlaa.cl: 0 uint8 RGBA, 1 other uint8, 2 float32."""
+    """PIX of mlaa.cl: 0 uint8 RGBA, 1 other uint8, 2 float32, 3 float16."""
     if img.dtype == np.uint8:
         return 0 if img.channels == 4 else 1
     if img.dtype == np.float32:
         return 2
-    raise UsageError(f"mlaa supports uint8 and float32 images (float16 via numpy), not {img.dtype}")
+    if img.dtype == np.float16:
+        return 3
+    raise UsageError(f"mlaa supports uint8, uint16, float16 and float32 images, not {img.dtype}")
+
+
+DISPLAY = "sRGB"  # the display encoding edges are found on when the input's colour space is known
+
+
+def colorspace_of(image) -> str | None:
+    """The ``oiio:ColorSpace`` an image carries in ``.meta`` (an :class:`~gpgpu_fx.io.Image`
+    from :func:`~gpgpu_fx.read_image`, or a DeviceImage's meta dict), None when untagged."""
+    meta = getattr(image, "meta", None)
+    attrs = getattr(meta, "attributes", None)
+    if attrs is None and isinstance(meta, dict):
+        attrs = meta.get("attributes", meta)
+    v = (attrs or {}).get("oiio:ColorSpace")
+    if isinstance(v, tuple):
+        v = v[-1]
+    return str(v) if v else None
+
+
+def display_referred(arr: np.ndarray, colorspace: str) -> np.ndarray:
+    """8-bit display-referred RGB of ``arr`` in ``colorspace``, through OpenColorIO (the
+    config inside OpenImageIO) to sRGB, clipped to the display's 0-1: what a person sees,
+    where the 0-255 threshold applies."""
+    import OpenImageIO as oiio
+
+    a = np.asarray(arr)
+    a = a[..., None] if a.ndim == 2 else a
+    rgb = a[..., :3] if a.shape[2] >= 3 else np.repeat(a[..., :1], 3, axis=2)
+    f = rgb.astype(np.float32) / (255.0 if a.dtype == np.uint8 else 1.0)
+    cfg = oiio.ColorConfig()
+    if not cfg.equivalent(colorspace, DISPLAY):
+        buf = oiio.ImageBufAlgo.colorconvert(oiio.ImageBuf(np.ascontiguousarray(f)), colorspace, DISPLAY)
+        if buf.has_error:
+            names = ", ".join(cfg.getColorSpaceNames()[:8])
+            raise UsageError(f"mlaa: unknown colour space {colorspace!r} ({buf.geterror().strip()}); "
+                             f"give one of the OCIO config's, e.g. {names}, ...")
+        f = buf.get_pixels(oiio.FLOAT).reshape(f.shape)
+    f = np.nan_to_num(f, nan=0.0, posinf=1.0, neginf=0.0)
+    return np.ascontiguousarray(np.clip(f * 255.0 + 0.5, 0, 255).astype(np.uint8))
 
 
 def _check(threshold: float, edges: str, max_search: int, vertical: str, depth_threshold: float,
@@ -83,13 +123,14 @@ def _check(threshold: float, edges: str, max_search: int, vertical: str, depth_t
 
 def _passes(src: DeviceImage, depth: DeviceImage | None, threshold: float, edges: str,
             max_search: int, refine: bool, depth_threshold: float, vertical: str,
-            weights: bool = True, mode: str = "fit") -> _Planes:
+            weights: bool = True, mode: str = "fit", det: DeviceImage | None = None) -> _Planes:
     """Flags and (unless ``weights`` is False) the packed weight plane, on the device.
 
     ``vertical``: ``"transpose"`` runs the horizontal code on the transposed flags and
     writes the results at their transposed-back positions; ``"direct"`` runs the same code
     walking columns in place; ``"explicit"`` (tests) writes a transposed weight plane and
-    transposes it back with a separate kernel.
+    transposes it back with a separate kernel. ``det``: the image edges are found on
+    (display-referred 8-bit, see :func:`display_referred`) when it is not ``src``.
     """
     dev = src.device
     pix = _pix_kind(src)
@@ -106,8 +147,9 @@ def _passes(src: DeviceImage, depth: DeviceImage | None, threshold: float, edges
 
     fl, lu = plane((h, w), np.uint8), plane((h, w), np.uint8)
     wts = plane((h, w, 4), np.uint8)
-    k = dev.kernel("mlaa.cl", "mlaa_edges", opts)
-    dev.launch(k, (h,), loc, src.buffer, None if depth is None else depth.buffer, fl.buffer, lu.buffer,
+    det = src if det is None else det
+    k = dev.kernel("mlaa.cl", "mlaa_edges", _options(_pix_kind(det), det.channels, edges, mode))
+    dev.launch(k, (h,), loc, det.buffer, None if depth is None else depth.buffer, fl.buffer, lu.buffer,
                wts.buffer, i32(w), i32(h), np.float32(threshold), np.float32(depth_threshold),
                label="mlaa edges")
     if not weights:
@@ -144,9 +186,8 @@ def _passes(src: DeviceImage, depth: DeviceImage | None, threshold: float, edges
 
 
 def _prepare(image, depth, edges: str, device: Device | None):
-    """EffectIO, the input on the device (float16 numpy widened), depth on the device."""
-    half = not isinstance(image, DeviceImage) and np.asarray(image).dtype == np.float16
-    io = EffectIO(np.asarray(image, np.float32) if half else image, device)
+    """EffectIO, the input on the device (float16 stays half), depth on the device."""
+    io = EffectIO(image if isinstance(image, DeviceImage) else np.asarray(image), device)
     src = io.image
     _pix_kind(src)
     if not 1 <= src.channels <= 4:
@@ -170,7 +211,7 @@ def _prepare(image, depth, edges: str, device: Device | None):
             raise UsageError(f"depth is {d.shape[1]}x{d.shape[0]} but the image is {src.width}x{src.height}")
     elif depth is not None:
         raise UsageError("a depth image was given but edges is not 'depth'; pass edges='depth' to use it")
-    return io, src, d, half
+    return io, src, d
 
 
 @register("mlaa", inputs=("image",), optional_inputs=("depth",))
@@ -185,6 +226,7 @@ def mlaa(
     depth_threshold: float = 0.1,
     vertical: Literal["transpose", "direct", "explicit"] = "transpose",
     mode: Literal["fit", "article"] = "fit",
+    colorspace: str | None = None,
     device: Device | None = None,
 ):
     """Morphological antialiasing (Reshetov 2009; Intel's CPU MLAA article).
@@ -204,8 +246,9 @@ def mlaa(
     ----------
     image
         ``H x W`` or ``H x W x C`` (C = 1..4) numpy array or :class:`DeviceImage`:
-        uint8 (0-255) or float32 (float16 numpy is widened and returned as float16).
-        Float data is blended on its own scale and never clipped.
+        uint8 (0-255), uint16 (0-65535, run as float on 0-1), float16 (read and written
+        as half by the kernels) or float32. Float data is blended on its own scale and
+        never clipped.
     threshold
         Discontinuity threshold on the 0-255 display scale (the article's 16). uint8:
         a discontinuity where some RGB component (``edges="color"``) or the BT.601
@@ -213,6 +256,12 @@ def mlaa(
         displayed with 1.0 = 255, i.e. a difference ``d`` counts as ``255 * d`` (no
         clipping, no transfer curve: 16 means a difference of 16/255 = 0.063 in the
         stored values, whatever their encoding).
+        With a known colour space (``colorspace``, or ``oiio:ColorSpace`` in the
+        image's ``.meta``) edges are found on the display-referred 8-bit image instead
+        (through OpenColorIO to sRGB, clipped), so 16 means 16/255 on the display
+        whatever the encoding: on scene-linear data an edge from 0.01 to 0.05 is found,
+        one from 5.0 to 5.1 (both white on the display) is not. Blending stays on the
+        input's values (linear for linear data).
     edges
         ``"color"``, ``"luma"`` or ``"depth"`` (discontinuities from ``depth``).
     depth
@@ -236,6 +285,10 @@ def mlaa(
     mode
         ``"fit"`` or ``"article"`` (see above); both have numpy references in
         :mod:`gpgpu_fx.reference.mlaa`.
+    colorspace
+        The input's colour space (an OpenColorIO name such as ``"lin_rec709"``,
+        ``"ACEScg"``, ``"sRGB"``); by default ``oiio:ColorSpace`` from the image's
+        ``.meta``; None there too: values are taken as displayed (see ``threshold``).
     vertical
         ``"transpose"`` (the article's optimisation: the horizontal code on the
         transposed flags, results written at their transposed-back positions),
@@ -251,15 +304,25 @@ def mlaa(
         Same shape, kind and dtype as ``image``.
     """
     _check(threshold, edges, max_search, vertical, depth_threshold, mode)
-    io, src, d, half = _prepare(image, depth, edges, device)
+    if np.dtype(getattr(image, "dtype", np.float32)) == np.uint16:
+        return _via_float(image, threshold=threshold, edges=edges, depth=depth, show_edges=show_edges,
+                          max_search=max_search, refine=refine, depth_threshold=depth_threshold,
+                          vertical=vertical, mode=mode, colorspace=colorspace, device=device)
+    cs = colorspace or colorspace_of(image)
+    io, src, d = _prepare(image, depth, edges, device)
     dev = io.device
     pix = _pix_kind(src)
     h, w, ch = src.height, src.width, src.channels
     opts = _options(pix, ch, edges, mode)
     if show_edges and ch < 3:
-        return _show_gray(io, src, d, threshold, edges, depth_threshold, half)
+        return _show_gray(io, src, d, threshold, edges, depth_threshold)
+    det = None
+    if cs is not None and edges != "depth":
+        det = io.input(display_referred(src.to_numpy(), cs), "display-referred image")
     pl = _passes(src, d, threshold, edges, max_search, refine, depth_threshold, vertical,
-                 weights=not show_edges, mode=mode)
+                 weights=not show_edges, mode=mode, det=det)
+    if det is not None:
+        pl.temps.append(det)
     out = io.output(src.shape, src.dtype)
     loc = (_local(dev),)
     if show_edges:
@@ -271,11 +334,19 @@ def mlaa(
         dev.launch(k, (h,), loc, src.buffer, out.buffer, pl.wts.buffer, np.int32(w), np.int32(h),
                    label="mlaa blend")
     pl.release()
-    res = io.result(out)
-    return res.astype(np.float16) if half else res
+    return io.result(out)
 
 
-def _show_gray(io: EffectIO, src: DeviceImage, d, threshold, edges, depth_threshold, half):
+def _via_float(image, **kw):
+    """uint16 images: run on float32 0-1 (the 0-255 threshold means the same), back to uint16."""
+    dev_in = isinstance(image, DeviceImage)
+    arr = image.to_numpy() if dev_in else np.asarray(image)
+    out = np.asarray(mlaa(arr.astype(np.float32) / 65535.0, **kw))
+    res = np.clip(np.round(out * 65535.0), 0, 65535).astype(np.uint16)
+    return DeviceImage.from_numpy(res, image.device, zero_copy=False) if dev_in else res
+
+
+def _show_gray(io: EffectIO, src: DeviceImage, d, threshold, edges, depth_threshold):
     """show_edges for 1-2 channel images: gray (and alpha) widened to RGB(A) first."""
     arr = src.to_numpy()
     arr = arr[..., None] if arr.ndim == 2 else arr
@@ -284,7 +355,7 @@ def _show_gray(io: EffectIO, src: DeviceImage, d, threshold, edges, depth_thresh
                show_edges=True, depth_threshold=depth_threshold, device=io.device)
     if not io.numpy_in:
         return DeviceImage.from_numpy(res, io.device, zero_copy=False)
-    return res.astype(np.float16) if half else res
+    return res
 
 
 def planes(image, threshold: float = 16, edges: str = "color", depth=None,
@@ -301,7 +372,7 @@ def planes(image, threshold: float = 16, edges: str = "color", depth=None,
         the blending pass picks one direction per pixel).
     """
     _check(threshold, edges, max_search, vertical, depth_threshold, mode)
-    io, src, d, _ = _prepare(image, depth, edges, device)
+    io, src, d = _prepare(image, depth, edges, device)
     p = _passes(src, d, threshold, edges, max_search, refine, depth_threshold, vertical, mode=mode)
     wts = p.wts.to_numpy()
     out = {"flags": p.fl.to_numpy().copy(), "luma": p.lu.to_numpy().copy()}

@@ -438,13 +438,20 @@ def show_edges(img: np.ndarray, flags: np.ndarray) -> np.ndarray:
 
 def mlaa(img: np.ndarray, threshold: float = 16, edges: str = "color", depth=None,
          show_edges_: bool = False, max_search: int = 64, refine: bool = True,
-         depth_threshold: float = 0.1, mode: str = "fit") -> np.ndarray:
-    """MLAA of an H x W (x C) uint8 or float image, as :func:`gpgpu_fx.mlaa`."""
+         depth_threshold: float = 0.1, mode: str = "fit", colorspace: str | None = None) -> np.ndarray:
+    """MLAA of an H x W (x C) uint8 or float image, as :func:`gpgpu_fx.mlaa`; with a
+    ``colorspace``, edges (and the luma the shapes read) come from the display-referred
+    8-bit image, the blend from ``img``."""
     img = np.asarray(img)
-    flags = discontinuities(img, threshold, edges, depth, depth_threshold)
+    det = img
+    if colorspace is not None and edges != "depth":
+        from ..effects.mlaa import display_referred
+
+        det = display_referred(img, colorspace)
+    flags = discontinuities(det, threshold, edges, depth, depth_threshold)
     if show_edges_:
         return show_edges(img, flags)
     if mode == "fit":
-        return blend(img, select_weights(fit_weights(flags, luma(img), threshold, max_search, refine)))
-    lum = luma(img) if refine else None
+        return blend(img, select_weights(fit_weights(flags, luma(det), threshold, max_search, refine)))
+    lum = luma(det) if refine else None
     return blend(img, weights(flags, lum, max_search, refine))
