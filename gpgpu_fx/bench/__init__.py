@@ -33,6 +33,7 @@ class BenchRecord:
     error_name: str = ""
     baseline: bool = False
     extra: dict = field(default_factory=dict)
+    higher_is_better: bool = False  # the error axis is a gain (up = better)
 
 
 @dataclass
@@ -113,7 +114,8 @@ def run(effects: list[str] | None, ctx: BenchContext) -> list[BenchRecord]:
 
 
 def pareto(points: list[tuple[float, float]]) -> list[int]:
-    """Indices of the points no other point beats on both time and error (lower is better)."""
+    """Indices of the points no other point beats on both time and error (lower is better;
+    pass minus a gain for a higher-is-better axis)."""
     idx = []
     for i, (t, e) in enumerate(points):
         if not any((t2 <= t and e2 <= e) and (t2 < t or e2 < e) for j, (t2, e2) in enumerate(points) if j != i):
@@ -167,40 +169,75 @@ def chart(rows: list[BenchRecord], ctx: BenchContext, path: str | Path) -> list[
         # rows timed at another frame size (a speed row at 720p, say) are not settings of
         # this chart: plotting them would put them on the Pareto front unfairly
         er = [r for r in rows if r.effect == eff and _same_size(r, ctx)]
+        up = any(r.higher_is_better for r in er)
         timed = [r for r in er if _finite(r.device_ms if r.device_ms is not None else r.e2e_ms)]
         pts = []
         for r in timed:
             t = r.device_ms if r.device_ms is not None else r.e2e_ms
             e = r.error if _finite(r.error) else 0.0
             pts.append((t, e))
-        front = set(pareto(pts))
+        front = set(pareto([(t, -e if up else e) for t, e in pts]))
+        # every point gets its own legend entry (colour and marker) instead of a label
+        # beside it, so no two labels can overlap however close the points are
+        colors = plt.get_cmap("tab20").colors
         for i, (r, (t, e)) in enumerate(zip(timed, pts)):
-            marker = "s" if r.baseline else "o"
-            color = "tab:gray" if r.baseline else ("tab:red" if i in front else "tab:blue")
-            ax.scatter([t], [e], marker=marker, color=color, zorder=3)
-            ax.annotate(r.setting, (t, e), fontsize=7, xytext=(3, 3), textcoords="offset points")
+            marker = "s" if r.baseline else ("D" if i in front else "o")
+            ax.scatter([t], [e], marker=marker, color=colors[i % len(colors)], zorder=3,
+                       edgecolors="black" if i in front and not r.baseline else "none",
+                       label=f"{r.setting}{' (Pareto)' if i in front and not r.baseline else ''}")
+        # untimed peers with a figure (SMAA from its published outputs): horizontal lines
+        styles = ["--", ":", "-.", (0, (5, 1))]
+        lines = [r for r in er if r not in timed and _finite(r.error) and r.extra.get("peer_line")]
+        for k, r in enumerate(lines):
+            ax.axhline(r.error, color="dimgray", ls=styles[k % len(styles)], lw=1, label=r.setting)
         fp = sorted(pts[i] for i in front if not timed[i].baseline)
         if len(fp) > 1:
-            ax.plot([p[0] for p in fp], [p[1] for p in fp], "r--", lw=1, label="Pareto front")
-            ax.legend(fontsize=7)
+            ax.plot([p[0] for p in fp], [p[1] for p in fp], "r--", lw=1, zorder=2)
         ax.set_xlabel("time per frame (ms; device time, baselines wall)")
         names = {r.error_name for r in er if r.error_name}
-        ax.set_ylabel(" / ".join(sorted(names)) or "error")
-        ax.set_title(f"{eff}: speed vs accuracy ({ctx.width}x{ctx.height})")
+        ax.set_ylabel((" / ".join(sorted(names)) or "error") + ("  (up = better)" if up else "  (down = better)"))
+        ax.set_title(f"{eff}: speed vs accuracy ({ctx.width}x{ctx.height})", fontsize=10)
         if pts and min(p[0] for p in pts) > 0 and max(p[0] for p in pts) / max(min(p[0] for p in pts), 1e-9) > 20:
             ax.set_xscale("log")
         ax.grid(alpha=0.3)
+        ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+
+    def draw_damage(ax, eff: str) -> bool:
+        # what blurring destroys: damage on images that are already exact, against the gain
+        er = [r for r in rows if r.effect == eff and _finite(r.extra.get("damage_lsb")) and _finite(r.error)]
+        if not er:
+            return False
+        colors = plt.get_cmap("tab10").colors
+        for i, r in enumerate(er):
+            ax.scatter([r.extra["damage_lsb"]], [r.error], marker="s" if r.baseline else "o",
+                       color=colors[i % len(colors)], zorder=3, label=r.setting)
+        ax.set_xlabel("damage: RMSE on already-exact images (LSB; left = better)")
+        ax.set_ylabel(" / ".join(sorted({r.error_name for r in er})) + "  (up = better)")
+        ax.set_title(f"{eff}: gain against damage")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+        return True
+
+    def has_damage(eff: str) -> bool:
+        return any(r.effect == eff and _finite(r.extra.get("damage_lsb")) for r in rows)
 
     if path.suffix.lower() == ".png":
         n = max(1, len(effects))
-        fig, axes = plt.subplots(n, 1, figsize=(7, 4.5 * n), squeeze=False)
-        for ax, eff in zip(axes[:, 0], effects):
+        fig, axes = plt.subplots(n, 2, figsize=(15, 4.8 * n), squeeze=False)
+        for (ax, ax2), eff in zip(axes, effects):
             draw(ax, eff)
+            if not draw_damage(ax2, eff):
+                ax2.set_visible(False)
         save(fig, path)
         return written
     for eff in effects:
-        fig, ax = plt.subplots(figsize=(7, 4.5))
-        draw(ax, eff)
+        if has_damage(eff):
+            fig, (ax, ax2) = plt.subplots(1, 2, figsize=(15, 5))
+            draw(ax, eff)
+            draw_damage(ax2, eff)
+        else:
+            fig, ax = plt.subplots(figsize=(10, 5))
+            draw(ax, eff)
         save(fig, path / f"{eff}.png")
     counts: dict[str, int] = {}
     for f in ctx.failures:

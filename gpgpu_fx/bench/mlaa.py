@@ -1,6 +1,12 @@
 """MLAA benchmark: quality against 8x8-supersampled ground truth and device time.
 
-Quality is measured on the analytic shapes set (:mod:`gpgpu_fx.scenes.shapes2d`):
+The headline is measured on the 33 shared cases beside SMAA 1x (``../shared/data/mlaa``,
+its outputs and ``smaa.json``; ``GPGPU_FX_SHARED_DATA`` names another folder): the edge-PSNR
+gain over no antialiasing pooled over all edge pixels, the mean of per-case gains, the
+worst case, a per-category table and the damage on the already-exact rectangle; the same
+figures on the held-out :func:`~gpgpu_fx.scenes.shapes2d.validation` set (no SMAA output
+there: against the article's algorithm, a 3x3 Gaussian blur and no AA). Then the knobs,
+on the analytic shapes set (:mod:`gpgpu_fx.scenes.shapes2d`):
 PSNR, edge PSNR (pixels where truth and aliased differ) and SSIM, and the edge-PSNR gain
 over no antialiasing, both as the mean of per-shape gains and pooled over all edge
 pixels of the set. Speed is device time on one aliased frame of the requested size (and
@@ -11,6 +17,10 @@ stitching refinement).
 """
 
 from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
 
 import numpy as np
 
@@ -23,12 +33,14 @@ from ..scenes import shapes2d
 from ..timing import time_call, time_host
 from . import BenchContext, BenchRecord, FailureSeries, register_bench
 
-DEFAULT = {"threshold": 16, "edges": "color", "max_search": 64, "refine": True, "vertical": "transpose"}
+DEFAULT = {"threshold": 16, "edges": "color", "max_search": 64, "refine": True, "vertical": "transpose",
+           "mode": "fit"}
+GAIN = "pooled edge-PSNR gain (dB)"
 
 
 def _settings(quick: bool) -> list[tuple[str, dict]]:
     """One knob at a time from the default."""
-    s = [("default (t16 color s64 refine)", {})]
+    s = [("default (fit t16 color s64 refine)", {}), ("mode article", {"mode": "article"})]
     for t in ((8, 32) if quick else (4, 8, 32, 64)):
         s.append((f"threshold {t}", {"threshold": t}))
     for e in ("luma", "depth"):
@@ -75,6 +87,93 @@ def quality_of(scenes, **kw) -> dict:
     for k in dict.fromkeys(s.kind for s in scenes):
         out[f"gain_{k}_db"] = float(np.mean([g for g, s in zip(gains, scenes) if s.kind == k]))
     return {k: round(v, 3) for k, v in out.items()}
+
+
+def shared_dir() -> Path | None:
+    """The shared SMAA comparison data (``GPGPU_FX_SHARED_DATA``/mlaa, or ../shared/data/mlaa
+    beside the repository), None when absent."""
+    env = os.environ.get("GPGPU_FX_SHARED_DATA")
+    cands = [Path(env) / "mlaa"] if env else []
+    cands.append(Path(__file__).resolve().parents[2].parent / "shared" / "data" / "mlaa")
+    for c in cands:
+        if (c / "smaa.json").is_file():
+            return c
+    return None
+
+
+def shared_cases(d: Path) -> list[dict]:
+    """The shared cases: smaa.json's entries with ``aliased`` and ``truth`` arrays."""
+    from ..io import read_image
+
+    cases = json.loads((d / "smaa.json").read_text())["cases"]
+    for c in cases:
+        c["aliased"] = np.ascontiguousarray(read_image(d / f"{c['file']}.aliased.png"))
+        c["truth"] = np.ascontiguousarray(read_image(d / f"{c['file']}.truth.png"))
+    return cases
+
+
+def score(cases: list[dict], outs: list[np.ndarray]) -> dict:
+    """Pooled and mean edge-PSNR gain, the worst case, per-kind means and the damage on
+    already-exact cases (RMSE, LSB) of ``outs`` against the cases' truth."""
+    e_none = e_out = 0.0
+    gains, kinds, damage = {}, {}, []
+    for c, out in zip(cases, outs):
+        al, gt = c["aliased"], c["truth"]
+        m = quality.edge_mask(gt, al)
+        if not m.any():
+            damage.append(quality.rmse(np.asarray(out)[..., :3], gt[..., :3]))
+            continue
+        g = quality.edge_psnr(out, gt, al) - quality.edge_psnr(al, gt, al)
+        gains[c["name"]] = g
+        kinds.setdefault(c["kind"], []).append(g)
+        e_out += quality.mse(out, gt, m) * m.sum()
+        e_none += quality.mse(al, gt, m) * m.sum()
+    worst = min(gains, key=gains.get)
+    return {"pooled_gain_db": round(float(10 * np.log10(e_none / max(e_out, 1e-12))), 3),
+            "mean_gain_db": round(float(np.mean(list(gains.values()))), 3),
+            "worst_case": worst, "worst_gain_db": round(float(gains[worst]), 3),
+            "per_kind_db": {k: round(float(np.mean(v)), 3) for k, v in kinds.items()},
+            "damage_lsb": round(float(np.mean(damage)), 3) if damage else None}
+
+
+def smaa_score(cases: list[dict], preset: str) -> dict:
+    """The same figures for SMAA 1x from smaa.json (``preset``: low or high)."""
+    e_none = sum(c["no_aa_sq_err"] for c in cases if c["edge_pixels"])
+    e_out = sum(c[f"smaa_{preset}_sq_err"] for c in cases if c["edge_pixels"])
+    gains = {c["name"]: c[f"smaa_{preset}_edge_psnr_gain_db"] for c in cases if c["edge_pixels"]}
+    kinds: dict = {}
+    for c in cases:
+        if c["edge_pixels"]:
+            kinds.setdefault(c["kind"], []).append(gains[c["name"]])
+    worst = min(gains, key=gains.get)
+    dmg = [c[f"smaa_{preset}_rmse_lsb_vs_truth"] for c in cases if not c["edge_pixels"]]
+    return {"pooled_gain_db": round(float(10 * np.log10(e_none / e_out)), 3),
+            "mean_gain_db": round(float(np.mean(list(gains.values()))), 3),
+            "worst_case": worst, "worst_gain_db": round(float(gains[worst]), 3),
+            "per_kind_db": {k: round(float(np.mean(v)), 3) for k, v in kinds.items()},
+            "damage_lsb": round(float(np.mean(dmg)), 3) if dmg else None}
+
+
+def _validation_cases() -> list[dict]:
+    return [{"name": s.name, "kind": s.kind, "aliased": s.aliased, "truth": s.truth} for s in shapes2d.validation(96)]
+
+
+def _blur(img: np.ndarray, cv2) -> np.ndarray:
+    return cv2.GaussianBlur(img, (3, 3), 0)
+
+
+def _table_note(title: str, scores: dict[str, dict]) -> str:
+    """A per-category table (one line per method) for the bench's notes."""
+    kinds = list(dict.fromkeys(k for sc in scores.values() for k in sc["per_kind_db"]))
+    head = f"{title}\n  {'method':28s} {'pooled':>7s} {'mean':>7s} {'worst (case)':>34s} {'damage':>7s} " + \
+        " ".join(f"{k:>8s}" for k in kinds)
+    lines = [head]
+    for name, sc in scores.items():
+        dmg = "-" if sc["damage_lsb"] is None else f"{sc['damage_lsb']:.2f}"
+        worst = f"{sc['worst_gain_db']:+.2f} ({sc['worst_case']})"
+        lines.append(f"  {name:28s} {sc['pooled_gain_db']:+7.2f} {sc['mean_gain_db']:+7.2f} {worst:>34s} {dmg:>7s} "
+                     + " ".join(f"{sc['per_kind_db'].get(k, float('nan')):+8.2f}" for k in kinds))
+    return "\n".join(lines)
 
 
 def _frame(w: int, h: int) -> np.ndarray:
@@ -225,45 +324,89 @@ def bench_mlaa(ctx: BenchContext) -> list[BenchRecord]:
     h, w = (min(ctx.height, 360), min(ctx.width, 640)) if ctx.quick else (ctx.height, ctx.width)
     frame = _frame(w, h)
     rows: list[BenchRecord] = []
-    # error axis: minus the edge-PSNR gain over no AA (dB; lower is better), mean over
-    # the high- and low-contrast sets together; the high-contrast set's own figures
-    # (the issue's bar) are in extra
-    err_name = "-(edge PSNR gain over no AA) (dB)"
+    cv2 = ctx.peer("cv2")
+    d = shared_dir()
+    # the chart's axis: the pooled gain on the shared SMAA cases (on the shapes set when
+    # the shared data is absent); damage: RMSE on the already-exact cases
+    cases = shared_cases(d) if d is not None else \
+        [{"name": s.name, "kind": s.kind, "aliased": s.aliased, "truth": s.truth} for s in scenes]
+    val = _validation_cases()
+    where = "33 shared SMAA cases" if d is not None else "shapes set (shared data absent)"
+    err_name = GAIN
+    headline, vheadline = {}, {}
     for name, kw in _settings(ctx.quick):
+        args = dict(DEFAULT, **kw)
+        if args["edges"] == "depth":
+            outs = [mlaa(c["aliased"], **dict(args, depth=_depth_of(c["aliased"]))) for c in cases]
+        else:
+            outs = [mlaa(c["aliased"], **args) for c in cases]
+        sc = score(cases, outs)
         q = quality_of(scenes, **kw)
-        ql = quality_of(low, **kw)
-        q["low_contrast_gain_db"] = ql["edge_gain_mean_db"]
-        n_h, n_l = len(scenes), len(low)
-        err = -(q["edge_gain_mean_db"] * n_h + ql["edge_gain_mean_db"] * n_l) / (n_h + n_l)
+        q["low_contrast_gain_db"] = quality_of(low, **kw)["edge_gain_mean_db"]
+        q.update({k: v for k, v in sc.items() if k not in ("per_kind_db", "damage_lsb")})
+        if not kw or kw == {"mode": "article"}:
+            q["damage_lsb"] = sc["damage_lsb"]  # (the damage panel shows these two and the peers)
+            headline[name] = sc
+            vs = score(val, [mlaa(c["aliased"], **args) for c in val])
+            vheadline[name] = vs
+            q.update({f"validation_{k}": v for k, v in vs.items() if k != "per_kind_db"})
         dev_ms, e2e_ms = _time(frame, ctx, **kw)
-        rows.append(BenchRecord("mlaa", name, dev_ms, e2e_ms, err, err_name, extra=q))
+        rows.append(BenchRecord("mlaa", name, dev_ms, e2e_ms, sc["pooled_gain_db"], err_name, extra=q,
+                                higher_is_better=True))
     none = _none_quality(scenes)
-    # (untimed, so the chart keeps a log time axis; its error is 0 by definition)
-    rows.append(BenchRecord("mlaa", "no AA (aliased input)", None, None, 0.0, err_name, baseline=True, extra=none))
+    none.update({"damage_lsb": 0.0})
+    rows.append(BenchRecord("mlaa", "no AA (aliased input)", None, None, 0.0, err_name, baseline=True,
+                            extra=dict(none, peer_line=True), higher_is_better=True))
+    if d is not None:
+        for preset in ("low", "high"):
+            sc = smaa_score(cases, preset)
+            headline[f"SMAA 1x {preset.upper()}"] = sc
+            rows.append(BenchRecord("mlaa", f"SMAA 1x {preset.upper()} (smaa.json, untimed)", None, None,
+                                    sc["pooled_gain_db"], err_name, baseline=True,
+                                    extra={k: v for k, v in sc.items() if k != "per_kind_db"} | {"peer_line": True},
+                                    higher_is_better=True))
+    if cv2 is not None:
+        # a 3x3 Gaussian blur: what "antialiasing by blurring" buys, and what it destroys
+        sc = score(cases, [_blur(c["aliased"], cv2) for c in cases])
+        headline["OpenCV 3x3 Gaussian blur"] = sc
+        vheadline["OpenCV 3x3 Gaussian blur"] = score(val, [_blur(c["aliased"], cv2) for c in val])
+        ms, _ = time_host(lambda: cv2.GaussianBlur(frame, (3, 3), 0), repeat=ctx.repeat)
+        rows.append(BenchRecord("mlaa", "OpenCV 3x3 Gaussian blur", None, ms, sc["pooled_gain_db"], err_name,
+                                baseline=True, extra={k: v for k, v in sc.items() if k != "per_kind_db"},
+                                higher_is_better=True))
+    vheadline["no AA"] = score(val, [c["aliased"] for c in val])
+    # PSNR away from edges (pixels the truth and the input agree on): what a blur costs there
+    for r, fn in ((rows[0], lambda a: mlaa(a)), (rows[1], lambda a: mlaa(a, mode="article"))) + \
+            (((rows[-1], lambda a: _blur(a, cv2)),) if cv2 is not None else ()):
+        ps = [quality.psnr(fn(c["aliased"]), c["truth"], mask=~quality.edge_mask(c["truth"], c["aliased"]))
+              for c in val]
+        r.extra["validation_psnr_away_from_edges_db"] = round(float(np.mean([min(p, 99.0) for p in ps])), 3)
     # the numpy reference, timed on a crop and scaled to the frame
     crop = frame[: min(h, 256), : min(w, 256)]
     ms, _ = time_host(lambda: ref.mlaa(crop), repeat=1, warmup=0)
     rows.append(BenchRecord("mlaa", "numpy reference (scaled)", None, ms * h * w / crop.shape[0] / crop.shape[1],
-                            rows[0].error, err_name, baseline=True, extra={"scaled_from": list(crop.shape[:2])}))
-    cv2 = ctx.peer("cv2")
-    if cv2 is not None:
-        # a 3x3 Gaussian blur: what "antialiasing by blurring" buys, for contrast
-        blurred = [cv2.GaussianBlur(s.aliased, (3, 3), 0) for s in scenes]
-        gains = [_gain(b, s) for b, s in zip(blurred, scenes)]
-        ms, _ = time_host(lambda: cv2.GaussianBlur(frame, (3, 3), 0), repeat=ctx.repeat)
-        rows.append(BenchRecord("mlaa", "OpenCV 3x3 Gaussian blur", None, ms, -float(np.mean(gains)), err_name,
-                                baseline=True, extra={
-                                    "edge_gain_mean_db": round(float(np.mean(gains)), 3),
-                                    "psnr": round(float(np.mean([quality.psnr(b, s.truth) for b, s in zip(blurred, scenes)])), 3),
-                                    "ssim": round(float(np.mean([quality.ssim(b, s.truth) for b, s in zip(blurred, scenes)])), 3)}))
+                            rows[0].error, err_name, baseline=True, extra={"scaled_from": list(crop.shape[:2])},
+                            higher_is_better=True))
+    ctx.notes.append(_table_note(f"mlaa on the {where}: edge-PSNR gain over no AA (dB), damage = RMSE on "
+                                 "the already-exact rectangle (LSB), per-category means", headline))
+    ctx.notes.append(_table_note("mlaa on the held-out validation set (shapes2d.validation; no SMAA output for "
+                                 "it): damage = mean RMSE on its already-exact cases", vheadline))
     # the issue's speed bars and the cost of rows without discontinuities
+    # (fit and article timed in turn, three rounds, best of each: the issue's 1.5x bar)
     sizes = [] if ctx.quick else [(1280, 720), (1920, 1080)]
     for sw, sh in sizes:
-        if (sw, sh) == (w, h):
-            continue
-        dev_ms, e2e_ms = _time(_frame(sw, sh), ctx)
-        rows.append(BenchRecord("mlaa", f"default @{sw}x{sh}", dev_ms, e2e_ms, rows[0].error, err_name,
-                                extra={"size": [sw, sh]}))
+        fr = _frame(sw, sh)
+        best: dict[str, tuple[float, float]] = {}
+        for _ in range(3):
+            for m in ("article", "fit"):
+                t = _time(fr, ctx, mode=m)
+                best[m] = min(best.get(m, t), t)
+        for m, r0 in (("fit", rows[0]), ("article", rows[1])):
+            rows.append(BenchRecord("mlaa", f"{m} @{sw}x{sh}", best[m][0], best[m][1], r0.error, err_name,
+                                    extra={"size": [sw, sh], "ratio_to_article": round(best[m][0] / best["article"][0], 3)},
+                                    higher_is_better=True))
+        ctx.notes.append(f"mlaa device ms at {sw}x{sh} (best of 3 rounds in turn): fit {best['fit'][0]:.2f}, "
+                         f"article {best['article'][0]:.2f}, ratio {best['fit'][0] / best['article'][0]:.2f}")
     # rows without a discontinuity should cost almost nothing: a flat frame, and the
     # opposite extreme, uniform noise with edges everywhere (timings only, in extra)
     flat = np.zeros((h, w, 4), np.uint8)
