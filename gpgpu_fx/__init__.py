@@ -7,15 +7,8 @@ an OpenCL program.
 from __future__ import annotations
 
 import importlib
-from pathlib import Path
 
 __version__ = "0.1.0"
-
-# Running from a source checkout: clkernels/ and cli/ sit beside this package and install
-# inside it; make gpgpu_fx.clkernels and gpgpu_fx.cli resolve to them here too.
-_root = Path(__file__).resolve().parent.parent
-if (_root / "clkernels").is_dir() and not (Path(__file__).parent / "clkernels").is_dir():
-    __path__.append(str(_root))  # noqa: F821 - __path__ is a package global
 
 _LAZY = {
     "grayscale": "gpgpu_fx.effects.grayscale",

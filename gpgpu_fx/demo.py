@@ -12,12 +12,12 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
+from ._paths import sample
 from .io import Image, ImageMeta, read_image, write_image, write_parts
 
 WIDTH, HEIGHT = 640, 360
@@ -148,8 +148,7 @@ def run_demo(out_dir: str | Path = "gpgpu-fx-demo", bench: bool = True,
     res.images["sequence"] = out / "seq" / "gbuffer.####.exr"
 
     step("running the SSAO + composite + MLAA pipeline")
-    pipe_file = resources.files("gpgpu_fx.samples") / "pipelines" / "ssao_composite_mlaa.toml"
-    pipe = Pipeline.from_toml(Path(str(pipe_file)))
+    pipe = Pipeline.from_toml(sample("pipelines", "ssao_composite_mlaa.toml"))
     pipe.set(f"ao.fov_y={FOV_Y}")
     pipe.set(f"ao.radius={RAY_LEN}")
     run = pipe.run_files([gbuf], out / "pipeline_out.exr")

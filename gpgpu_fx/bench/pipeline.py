@@ -28,25 +28,19 @@ from pathlib import Path
 
 import numpy as np
 
+from .._paths import sample, shared_data
 from ..image import DeviceImage
 from ..io import read_image
 from ..runtime import events_ms, get_device
 from . import BenchContext, BenchRecord, register_bench
 
-ROOT = Path(__file__).resolve().parents[2]
-SAMPLES = ROOT / "samples" / "pipelines"
-BLENDER = ROOT.parent / "shared" / "data" / "blender" / "shared_gbuffer.exr"
+BLENDER = shared_data("blender", "shared_gbuffer.exr") or Path("shared_gbuffer.exr.absent")
 
 
 def _sample(name: str):
     from ..pipeline import Pipeline
 
-    path = SAMPLES / name
-    if path.is_file():
-        return Pipeline.from_toml(path)
-    from importlib import resources  # installed without the samples folder: not expected
-
-    raise FileNotFoundError(f"sample pipeline {name} not found beside {resources.files('gpgpu_fx')}")
+    return Pipeline.from_toml(sample("pipelines", name))
 
 
 def _gbuffer(height: int, width: int) -> dict[str, np.ndarray]:

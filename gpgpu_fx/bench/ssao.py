@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._paths import shared_data
 from ..effects import ssao as fx
 from ..image import DeviceImage
 from ..quality import correlation, rmse
@@ -26,7 +27,7 @@ from ..timing import time_host, time_interleaved
 from . import BenchContext, BenchRecord, FailureSeries, register_bench
 
 RADIUS = 1.0
-BLENDER = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "blender" / "shared_gbuffer.exr"
+BLENDER = shared_data("blender", "shared_gbuffer.exr") or Path("shared_gbuffer.exr.absent")
 
 
 def _settings(quick: bool) -> list[tuple[str, dict]]:

@@ -1,0 +1,1 @@
+"""Sample images shipped with gpgpu_fx (found through importlib.resources)."""

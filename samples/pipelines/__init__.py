@@ -1,0 +1,1 @@
+"""Sample pipeline files (TOML) shipped with gpgpu_fx."""
