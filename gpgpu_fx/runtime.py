@@ -13,21 +13,25 @@ case-insensitive substring of "platform name / device name".
 Programs are built lazily, once per process and device (never at import). PoCL keeps its
 own on-disk cache of compiled kernels (``POCL_CACHE_DIR``), which makes a warm build cost
 tens of milliseconds. Kernel sources come from the installed ``gpgpu_fx.clkernels``
-package; ``#include "x.h"`` finds the shared headers there.
+package; ``#include "x.h"`` finds the shared headers there. Builds are quiet: the kernels
+compile without warnings; they are built with ``-w`` unless ``GPGPU_FX_DEBUG=1``, which shows
+every build's log instead.
 """
 
 from __future__ import annotations
 
 import os
+import sys
 import threading
+import warnings
 from contextlib import contextmanager
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Iterator, Sequence
 
 import numpy as np
 
+from ._paths import package_dir
 from .errors import BuildError, NoDeviceError
 
 try:  # imported lazily by callers via this module only
@@ -39,15 +43,21 @@ except ImportError as exc:  # pragma: no cover - pyopencl is a hard dependency
     ) from exc
 
 ENV_VAR = "GPGPU_FX_DEVICE"
+DEBUG_VAR = "GPGPU_FX_DEBUG"
 NO_DEVICE_HINT = (
     "no OpenCL device found; `pip install pocl-binary-distribution` gives a CPU device, "
     "or install your GPU vendor's OpenCL driver (ICD)"
 )
 
 
+def debug_enabled() -> bool:
+    """Whether ``GPGPU_FX_DEBUG`` asks for build logs and tracebacks (set and not 0)."""
+    return os.environ.get(DEBUG_VAR, "") not in ("", "0")
+
+
 def kernel_dir() -> Path:
     """Folder holding the OpenCL sources (``*.cl``) and shared headers (``*.h``)."""
-    return Path(str(resources.files("gpgpu_fx.clkernels")))
+    return package_dir("gpgpu_fx.clkernels")
 
 
 @dataclass(frozen=True)
@@ -187,17 +197,30 @@ class Device:
             opts = [f"-I{kernel_dir()}"] + options.split()
             if self.is_pocl:
                 opts.append("-DGFX_POCL")
+            if not debug_enabled():
+                # the kernels build clean here; -w keeps another compiler's diagnostics
+                # (PoCL's clang prints "N warnings generated." itself) off a user's terminal
+                opts.append("-w")
             prog = cl.Program(self.context, src)
             try:
-                prog.build(options=[o for o in opts if o])
+                with warnings.catch_warnings():
+                    # the log is shown below, under GPGPU_FX_DEBUG, not as a Python warning
+                    warnings.simplefilter("ignore", cl.CompilerWarning)
+                    prog.build(options=[o for o in opts if o])
             except cl.RuntimeError as exc:
-                log = prog.get_build_info(self.cl_device, cl.program_build_info.LOG)
                 raise BuildError(
-                    f"OpenCL build of {filename} failed on {self.info.label}:\n{log.strip()}"
+                    f"OpenCL build of {filename} failed on {self.info.label}:\n{self._log(prog)}"
                 ) from exc
+            if debug_enabled():
+                log = self._log(prog)
+                print(f"gpgpu_fx: built {filename} {options}".rstrip()
+                      + (f":\n{log}" if log else " (empty log)"), file=sys.stderr)
             self.build_count += 1
             self._programs[key] = prog
             return prog
+
+    def _log(self, prog: "cl.Program") -> str:
+        return (prog.get_build_info(self.cl_device, cl.program_build_info.LOG) or "").strip()
 
     def kernel(self, filename: str, name: str, options: str = "") -> "cl.Kernel":
         """A kernel object from a program, created once and reused."""
