@@ -111,3 +111,13 @@ def test_bench_json_and_chart(tmp_path):
         if not r["baseline"]:
             assert r["device_ms"] > 0 and r["error"] <= 1.0
     assert (tmp_path / "b.png").stat().st_size > 1000
+    # piped (not a terminal): one complete line per setting, with every figure the JSON has
+    lines = proc.stdout.splitlines()
+    for r in data["rows"]:
+        row = [ln for ln in lines if ln.startswith(f"  {r['setting']}")]
+        assert len(row) == 1, f"{r['setting']!r} not on one line in:\n{proc.stdout}"
+        if r["device_ms"] is not None:
+            assert "device " in row[0] and " ms" in row[0]
+        for key in r.get("extra", {}):
+            assert f"{key}=" in row[0]
+    assert not any(ch in proc.stdout for ch in "│┃━─…")  # no table drawing, nothing cut

@@ -56,6 +56,11 @@ def run(args: argparse.Namespace) -> int:
     from gpgpu_fx.errors import UsageError
 
     console = Console()
+    # piped or redirected: complete plain lines a reader (or grep) gets whole, not a table
+    # wrapped to 80 columns
+    plain = not console.is_terminal
+    say = (lambda text, style="": print(text, flush=True)) if plain else \
+        (lambda text, style="": console.print(f"[{style}]{text}[/{style}]" if style else text))
     if args.list:
         for name in sorted(bench.available()):
             print(name)
@@ -67,27 +72,47 @@ def run(args: argparse.Namespace) -> int:
     rows: list = []
     failed: list[str] = []
     for name in bench.names([] if args.all else args.effects):
-        console.print(f"[bold]measuring {name}[/bold] ...")
+        say(f"measuring {name} ...", "bold")
         try:
             got = bench.run_one(name, ctx)
         except Exception as exc:  # noqa: BLE001 - one broken bench must not lose the others
             failed.append(name)
-            console.print(f"[red]bench {name} failed: {type(exc).__name__}: {exc}[/red]")
+            say(f"bench {name} failed: {type(exc).__name__}: {exc}", "red")
             continue
         rows.extend(got)
-        _table(console, name, got, ctx)
+        if plain:
+            _lines(name, got, ctx)
+        else:
+            _table(console, name, got, ctx)
     for n in ctx.notes:
-        console.print(f"note: {n}")
+        say(f"note: {n}")
     if args.json:
         bench.write_json(rows, ctx, args.json)
-        console.print(f"wrote {args.json}")
+        say(f"wrote {args.json}")
     if args.chart:
         for p in bench.chart(rows, ctx, args.chart):
-            console.print(f"wrote {p}")
+            say(f"wrote {p}")
     if failed:
-        console.print(f"[red]{len(failed)} bench(es) failed: {', '.join(failed)}[/red]")
+        say(f"{len(failed)} bench(es) failed: {', '.join(failed)}", "red")
         return 1
     return 0
+
+
+def _notes(r) -> str:
+    return ", ".join(f"{k}={_fmt(v)}" for k, v in r.extra.items())
+
+
+def _lines(eff: str, rows: list, ctx) -> None:
+    """One line per setting with all its figures, for a pipe or a log file."""
+    print(f"{eff} ({ctx.width}x{ctx.height})")
+    for r in rows:
+        figs = [f"{what} {_fmt(v)} ms" for what, v in (("device", r.device_ms), ("end-to-end", r.e2e_ms))
+                if v is not None]
+        if r.error is not None:
+            figs.append(f"error {_fmt(r.error)}" + (f" ({r.error_name})" if r.error_name else ""))
+        if r.extra:
+            figs.append(_notes(r))
+        print(f"  {r.setting}{' [baseline]' if r.baseline else ''}: {'; '.join(figs)}", flush=True)
 
 
 def _table(console, eff: str, rows: list, ctx) -> None:
@@ -97,7 +122,6 @@ def _table(console, eff: str, rows: list, ctx) -> None:
     for col in ("setting", "device ms", "end-to-end ms", "error", "error measure", "notes"):
         t.add_column(col, justify="left" if col in ("setting", "error measure", "notes") else "right")
     for r in rows:
-        notes = ", ".join(f"{k}={_fmt(v)}" for k, v in r.extra.items())
         t.add_row(("[dim]" if r.baseline else "") + r.setting, _fmt(r.device_ms), _fmt(r.e2e_ms),
-                  _fmt(r.error), r.error_name, notes)
+                  _fmt(r.error), r.error_name, _notes(r))
     console.print(t)
