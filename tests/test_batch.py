@@ -17,7 +17,7 @@ from gpgpu_fx import Pipeline, read_image
 from gpgpu_fx.errors import UsageError
 from gpgpu_fx.pipeline import batch as B
 from gpgpu_fx.pipeline.testdata import write_frames
-from tests.conftest import ROOT, run_cli
+from tests.conftest import ROOT, cli_argv, cli_env, run_cli
 
 SSAO = ROOT / "samples" / "pipelines" / "ssao_composite_mlaa.toml"
 BEACHBALL = ROOT / "samples" / "pipelines" / "beachball_depth_ssao.toml"
@@ -119,10 +119,11 @@ def test_sigkill_mid_batch_then_resume(tmp_path, reference, frames):
     src = tmp_path / "in"
     write_frames(src / "g.{}.exr", range(1, n + 1), 72, 128)
     out = tmp_path / "out"
-    args = [sys.executable, "-m", "gpgpu_fx.cli.main", "batch", str(SSAO), str(src / "g.####.exr"),
+    args = [*cli_argv(), "batch", str(SSAO), str(src / "g.####.exr"),
             "-o", str(out / "o.####.exr"), "--frames", f"1-{n}", "--no-progress", "--in-flight", "2",
             "--readers", "1", "--writers", "1"]
-    proc = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(args, cwd=tmp_path, env=cli_env(), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
     t0 = time.time()
     try:
         while not _outputs(out) and proc.poll() is None and time.time() - t0 < 120:

@@ -1,25 +1,25 @@
 """Every command and library example in the README runs, so the README cannot rot.
 
-Shell blocks (```bash) run line by line in a scratch folder that holds the shipped
-``samples/``; ``pip install`` lines are skipped (the suite runs in the installed
-environment) and so is the test command itself. ``gpgpu-fx bench`` lines run with
+Shell blocks (```bash) run line by line, with the installed ``gpgpu-fx`` command, in a
+scratch folder that holds a copy of the clone's ``samples/`` (what a user who cloned the
+repository has beside them); ``pip install`` lines are skipped (the suite runs in the
+installed environment) and so is the test command itself. ``gpgpu-fx bench`` lines run with
 ``--quick`` appended to keep the suite fast: the command line is checked, not the figures.
 Python blocks run in the same folder after the shell blocks of the same section.
 """
 
 from __future__ import annotations
 
-import os
 import re
 import shlex
 import shutil
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from tests.conftest import ROOT, cli_argv, cli_env
+
 README = ROOT / "README.md"
 BLOCK = re.compile(r"```(bash|python)\n(.*?)```", re.S)
 
@@ -53,10 +53,9 @@ def test_readme_has_runnable_blocks():
 
 
 def test_readme_examples_run(scratch):
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    env = cli_env()
     env.setdefault("COLUMNS", "160")
-    gfx = [sys.executable, "-m", "gpgpu_fx.cli.main"]
+    gfx = cli_argv()
     for kind, text in _blocks():
         if kind == "python":
             proc = subprocess.run([sys.executable, "-c", text], cwd=scratch, env=env,
