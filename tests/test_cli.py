@@ -26,9 +26,12 @@ def test_help_lists_subcommands():
 
 
 def test_devices_lists_pocl():
-    proc = run_cli("devices", env={"COLUMNS": "200"})
+    proc = run_cli("devices")
     assert proc.returncode == 0
-    assert "Portable Computing Language" in proc.stdout and "*" in proc.stdout
+    default = [ln for ln in proc.stdout.splitlines() if ln.startswith("* ")]
+    # piped: the default device on one whole line, its name not cut to fit a terminal
+    assert len(default) == 1 and "Portable Computing Language / " in default[0], proc.stdout
+    assert "…" not in proc.stdout
 
 
 def test_grayscale_png(tmp_path):

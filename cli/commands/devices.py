@@ -23,12 +23,18 @@ def run(args: argparse.Namespace) -> int:
     if not devs:
         raise NoDeviceError(NO_DEVICE_HINT)
     default = default_index()  # main() put --device into GPGPU_FX_DEVICE
+    console = Console()
+    if not console.is_terminal:  # piped: whole lines, nothing cut to fit 80 columns
+        for d in devs:
+            print(f"{'*' if d.index == default else ' '} {d.index}: {d.label} ({d.type}, "
+                  f"{d.compute_units} units, {d.global_mem / 2**30:.1f} GiB, "
+                  f"fp64 {'yes' if d.fp64 else 'no'})")
+        return 0
     t = Table(title="OpenCL devices")
     for col in ("", "index", "platform", "device", "type", "units", "memory", "fp64"):
         t.add_column(col)
     for d in devs:
         t.add_row("*" if d.index == default else "", str(d.index), d.platform, d.name, d.type,
                   str(d.compute_units), f"{d.global_mem / 2**30:.1f} GiB", "yes" if d.fp64 else "no")
-    Console().print(t)
+    console.print(t)
     return 0
-
