@@ -137,7 +137,7 @@ def test_sigkill_mid_batch_then_resume(tmp_path, reference, frames):
         got = np.asarray(read_image(p))
         np.testing.assert_array_equal(got, reference[f] if f in reference else got)
         assert got.shape == (72, 128, 5)
-    r = run_cli(*args[3:-6], "--resume")
+    r = run_cli(*args[len(cli_argv()):-6], "--resume")
     assert r.returncode == 0, r.stderr
     assert f"{n - len(done)} frame(s) written, {len(done)} skipped" in r.stdout
     final = _outputs(out)

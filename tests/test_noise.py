@@ -361,7 +361,7 @@ def test_dynamic_bad_use(dev):
 
 # -- CLI ------------------------------------------------------------------------------------
 def test_cli_noise_and_frames(tmp_path):
-    from cli.main import main
+    from gpgpu_fx.cli.main import main
     from gpgpu_fx.io import read_image
 
     out = tmp_path / "n.png"

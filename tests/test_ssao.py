@@ -563,7 +563,7 @@ def test_registered_for_pipelines():
 def test_cli_blender_add_channel(tmp_path):
     if not BLENDER.exists():
         pytest.skip("shared Blender G-buffer not present")
-    from cli.main import main
+    from gpgpu_fx.cli.main import main
     from gpgpu_fx.io import image_info, read_image
 
     out = tmp_path / "copy.exr"
@@ -578,7 +578,7 @@ def test_cli_blender_add_channel(tmp_path):
 
 @pytest.mark.parametrize("names", [("P", "N", None), ("position", "normal", None), ("P", "N", "Z")])
 def test_cli_detects_channel_names(names, tmp_path, scenes):
-    from cli.main import main
+    from gpgpu_fx.cli.main import main
     from gpgpu_fx.io import read_image, write_image
 
     sc = scenes["box"]
