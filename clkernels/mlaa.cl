@@ -257,6 +257,22 @@ inline float end_height(uint up, uint dn, int refine, int la, int lb, int lt) {
     return up ? hgt : -hgt;
 }
 
+// The scan between lines dominates (the article): the next position from p holding this
+// pass's edge (n when none); on rows as stored, flags without one are skipped four at a time.
+inline int next_edge(__global const uchar* restrict fl, int base, int p, int n, int along, uint prim) {
+    while (p < n) {
+        if (along == 1) {
+            while (p < n && ((base + p) & 3) != 0 && !(fl[base + p] & prim)) p++;
+            while (p + 4 <= n && ((base + p) & 3) == 0 &&
+                   !(*(__global const uint*)(fl + base + p) & (prim * 0x01010101u)))
+                p += 4;
+        }
+        if (p >= n || (fl[base + p * along] & prim)) return p;
+        p++;
+    }
+    return n;
+}
+
 // The horizontal pass. Work-item `line` handles the edge between lines `line` and
 // `line + 1` of an image of `nl` lines of `n` pixels. Input element (pos, line) is at
 // pos * along + line * across of `fl` (along = 1, across = n: the image's rows as stored,
@@ -281,16 +297,7 @@ __kernel void mlaa_weights(__global const uchar* restrict fl, __global const uch
     GFX_GUARD(line, nl - 1);
     int base = line * across, nbase = base + across;
     int p = 0;
-    while (p < n) {
-        // the scan between lines dominates (the article): skip four flags at a time
-        if (along == 1) {
-            while (p < n && ((base + p) & 3) != 0 && !(fl[base + p] & prim)) p++;
-            while (p + 4 <= n && ((base + p) & 3) == 0 &&
-                   !(*(__global const uint*)(fl + base + p) & (prim * 0x01010101u)))
-                p += 4;
-        }
-        if (p >= n) break;
-        if (!(fl[base + p * along] & prim)) { p++; continue; }
+    while ((p = next_edge(fl, base, p, n, along, prim)) < n) {
         int x0 = p;
         while (p < n && (fl[base + p * along] & prim)) p++;
         int x1 = p - 1;
@@ -443,15 +450,7 @@ __kernel void mlaa_weights_fit(__global const uchar* restrict fl, __global const
     GFX_GUARD(line, nl - 1);
     int base = line * across;
     int p = 0;
-    while (p < n) {
-        if (along == 1) {
-            while (p < n && ((base + p) & 3) != 0 && !(fl[base + p] & prim)) p++;
-            while (p + 4 <= n && ((base + p) & 3) == 0 &&
-                   !(*(__global const uint*)(fl + base + p) & (prim * 0x01010101u)))
-                p += 4;
-        }
-        if (p >= n) break;
-        if (!(fl[base + p * along] & prim)) { p++; continue; }
+    while ((p = next_edge(fl, base, p, n, along, prim)) < n) {
         int x0 = p;
         while (p + 1 < n && (fl[base + (p + 1) * along] & prim) && !fit_split(FPASS, line, p)) p++;
         int x1 = p;

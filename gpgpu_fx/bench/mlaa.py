@@ -19,7 +19,6 @@ stitching refinement).
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
@@ -90,15 +89,12 @@ def quality_of(scenes, **kw) -> dict:
 
 
 def shared_dir() -> Path | None:
-    """The shared SMAA comparison data (``GPGPU_FX_SHARED_DATA``/mlaa, or ../shared/data/mlaa
-    beside the repository), None when absent."""
-    env = os.environ.get("GPGPU_FX_SHARED_DATA")
-    cands = [Path(env) / "mlaa"] if env else []
-    cands.append(Path(__file__).resolve().parents[2].parent / "shared" / "data" / "mlaa")
-    for c in cands:
-        if (c / "smaa.json").is_file():
-            return c
-    return None
+    """The shared SMAA comparison data (``shared_data("mlaa")``: ``GPGPU_FX_SHARED_DATA`` or
+    ../shared/data), None when absent or without its ``smaa.json``."""
+    from .._paths import shared_data
+
+    d = shared_data("mlaa")
+    return d if d is not None and (d / "smaa.json").is_file() else None
 
 
 def shared_cases(d: Path) -> list[dict]:
