@@ -286,12 +286,23 @@ def lattice_hash(sm, X, Y) -> np.ndarray:
     return hash32(h)
 
 
+def _grid_max(f, n: int) -> float:
+    """max of f(x, y) over the unit square: a dense grid, then Nelder-Mead from its best."""
+    from scipy.optimize import minimize
+
+    g = np.linspace(0.0, 1.0, n)
+    gx, gy = np.meshgrid(g, g)
+    b = f(gx, gy)
+    j, i = np.unravel_index(np.argmax(b), b.shape)
+    res = minimize(lambda p: -f(p[0], p[1]), [gx[j, i], gy[j, i]], method="Nelder-Mead",
+                   options={"xatol": 1e-12, "fatol": 1e-16})
+    return float(max(-res.fun, b.max()))
+
+
 def _simplex_bound(r2: float, n: int = 201) -> float:
     """max over points of sum_v max(r2 - |d_v|^2, 0)^4 |d_v| over lattice vertices v: the
     largest |noise| any choice of unit gradients gives (each vertex's best gradient is
-    along d_v). Dense grid over the skewed cell, then Nelder-Mead from the best point."""
-    from scipy.optimize import minimize
-
+    along d_v), over the skewed cell."""
     verts = [(i, j) for i in range(-1, 3) for j in range(-1, 3)]
 
     def f(xi, yi):
@@ -305,13 +316,7 @@ def _simplex_bound(r2: float, n: int = 201) -> float:
             tot = tot + np.maximum(r2 - d2, 0.0) ** 4 * np.sqrt(d2)
         return tot
 
-    g = np.linspace(0.0, 1.0, n)
-    gx, gy = np.meshgrid(g, g)
-    b = f(gx, gy)
-    j, i = np.unravel_index(np.argmax(b), b.shape)
-    res = minimize(lambda p: -f(p[0], p[1]), [gx[j, i], gy[j, i]], method="Nelder-Mead",
-                   options={"xatol": 1e-12, "fatol": 1e-16})
-    return float(max(-res.fun, b.max()))
+    return _grid_max(f, n)
 
 
 def _quintic(t):
@@ -321,20 +326,12 @@ def _quintic(t):
 def _gradient_bound(n: int = 201) -> float:
     """max over the unit cell of sum_c w_c |d_c| (quintic corner weights w_c, d_c the
     offset to corner c): the largest |gradient noise| for unit gradients."""
-    from scipy.optimize import minimize
-
     def f(x, y):
         u, v = _quintic(x), _quintic(y)
         return ((1 - u) * (1 - v) * np.hypot(x, y) + u * (1 - v) * np.hypot(x - 1, y)
                 + (1 - u) * v * np.hypot(x, y - 1) + u * v * np.hypot(x - 1, y - 1))
 
-    g = np.linspace(0.0, 1.0, n)
-    gx, gy = np.meshgrid(g, g)
-    b = f(gx, gy)
-    j, i = np.unravel_index(np.argmax(b), b.shape)
-    res = minimize(lambda p: -f(p[0], p[1]), [gx[j, i], gy[j, i]], method="Nelder-Mead",
-                   options={"xatol": 1e-12, "fatol": 1e-16})
-    return float(max(-res.fun, b.max()))
+    return _grid_max(f, n)
 
 
 # the cubic value weights (-t^3 + 2t^2 - t, t^3 - 2t^2 + 1, -t^3 + t^2 + t, t^3 - t^2) have

@@ -243,6 +243,20 @@ def cellular(
     return out if to_device else out.to_numpy()
 
 
+def _samples(samples, dim: int) -> np.ndarray:
+    """``samples`` as a float32 N x dim array; UsageError for what the kernels cannot take."""
+    pts = np.ascontiguousarray(samples, dtype=np.float32)
+    if pts.ndim != 2 or pts.shape[1] != dim:
+        names = "(x, y)" if dim == 2 else "(x, y, z)"
+        raise UsageError(f"samples must be an N x {dim} array of {names}, got shape {pts.shape}")
+    if pts.shape[0] >= 2**31:
+        raise UsageError("at most 2^31 - 1 samples per call")
+    if pts.size and (not np.isfinite(pts).all() or np.abs(pts).max() >= 2**24):
+        raise UsageError("samples must be finite and within +-2^24 cell units "
+                         "(float32 holds no fraction beyond)")
+    return pts
+
+
 def cellular_at(
     samples,
     cells: int | Sequence[int] = 8,
@@ -271,17 +285,10 @@ def cellular_at(
         ``N`` float32 distances; the grid texture with ``normalize=False`` equals this at
         its pixel centres, bit for bit.
     """
-    pts = np.ascontiguousarray(samples, dtype=np.float32)
-    if pts.ndim != 2 or pts.shape[1] != 2:
-        raise UsageError(f"samples must be an N x 2 array of (x, y), got shape {pts.shape}")
+    pts = _samples(samples, 2)
     n = pts.shape[0]
     if n == 0:
         return np.empty(0, np.float32)
-    if n >= 2**31:
-        raise UsageError("at most 2^31 - 1 samples per call")
-    if not np.isfinite(pts).all() or np.abs(pts).max() >= 2**24:
-        raise UsageError("samples must be finite and within +-2^24 cell units "
-                         "(float32 holds no fraction beyond)")
     st = _Setup(cells, feature, metric, jitter, search, tileable, seed, device, n)
     src = DeviceImage.from_numpy(pts, st.dev)
     out = DeviceImage.empty((n, 1), np.float32, st.dev, host_backed=True)
@@ -334,16 +341,10 @@ def cellular3_at(
     numpy.ndarray
         ``N`` float32 values.
     """
-    pts = np.ascontiguousarray(samples, dtype=np.float32)
-    if pts.ndim != 2 or pts.shape[1] != 3:
-        raise UsageError(f"samples must be an N x 3 array of (x, y, z), got shape {pts.shape}")
+    pts = _samples(samples, 3)
     n = pts.shape[0]
     if n == 0:
         return np.empty(0, np.float32)
-    if n >= 2**31:
-        raise UsageError("at most 2^31 - 1 samples per call")
-    if not np.isfinite(pts).all() or np.abs(pts).max() >= 2**24:
-        raise UsageError("samples must be finite and within +-2^24 cell units")
     cx, cy, cz = cells_triple(cells)
     opts = _options(feature, metric, search, tileable)
     dev = device or get_device()

@@ -48,6 +48,7 @@ from ..errors import UsageError
 from ..image import DeviceImage
 from ..registry import register
 from ..runtime import Device, chunk_grid, cl, get_device
+from .noise import _row_grid
 
 NoiseType = Literal["value", "value_cubic", "perlin", "opensimplex2", "opensimplex2s",
                     "cellular"]
@@ -358,16 +359,6 @@ def _offset(offset, size: int) -> tuple[float, float]:
     if not (math.isfinite(ox) and math.isfinite(oy)) or max(abs(ox), abs(oy)) + size >= _MAX_COORD:
         raise UsageError(f"offset must be finite and within +-2^24, got ({ox:g}, {oy:g})")
     return ox, oy
-
-
-def _row_grid(h: int, w: int, dev: Device) -> tuple[tuple[int], tuple[int], int]:
-    """Each work-item one run of ``seg`` pixels of a row (CPU: long runs that vectorise),
-    or one pixel (GPU)."""
-    if dev.is_cpu:
-        seg, local = min(w, 2048), 4
-    else:
-        seg, local = 1, 64
-    return (h * -(-w // seg),), (local,), seg
 
 
 def _cellular_image(desc: Noise, shape, offset, plans, to_device: bool, dev: Device):
