@@ -280,12 +280,14 @@ __kernel void cellular_grid(__global float* restrict out, __global float* restri
 #undef WRAP_MOD_SAMPLE
 
 // Arbitrary samples: n (x, y) pairs in cell units (for tests and point queries).
-// Tileable: any position wraps exactly; otherwise cells are unbounded integers.
+// Tileable: any position wraps exactly; otherwise cells are unbounded integers. ncz is
+// unused (the 3D kernel's argument list, so the host launches both alike).
 #define WRAP_MOD_SAMPLE(x, n) WRAP_MOD(x, n)
 __kernel void cellular_points_eval(__global const float* restrict pos,
                                    __global float* restrict out,
                                    __global float* restrict scratch, int n, int chunk, int ncx,
-                                   int ncy, uint seedh, float jit, float omin, float omax) {
+                                   int ncy, int ncz, uint seedh, float jit, float omin,
+                                   float omax) {
     int s = get_global_id(0) * chunk;
     if (s >= n) return;
     int e = MINI(s + chunk, n);

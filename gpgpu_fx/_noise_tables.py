@@ -238,6 +238,11 @@ def offset_range(jitter: float) -> tuple[np.float32, np.float32]:
     return np.float32(lo), np.float32(hi)
 
 
+# cellular features and metrics, in the kernels' FEATURE / METRIC numbering
+CELLULAR_FEATURES = ("f1", "f2", "f2-f1", "f1+f2", "f1*f2", "f1/f2", "cell")
+CELLULAR_METRICS = ("euclidean", "manhattan", "chebyshev")
+
+
 def cellular_defines() -> str:
     """Build options that give clkernels/cellular.cl the constants above."""
     return f"-DCELL_GOLD={CELL_GOLD}u"
@@ -245,13 +250,17 @@ def cellular_defines() -> str:
 
 # -- lattice noises (value, cubic value, gradient, OpenSimplex2/2S) -----------------------
 # Lattice point (X, Y) of an octave with seed mix sm hashes as
-# lowbias32(sm ^ X * LATTICE_PRIME_X ^ Y * LATTICE_PRIME_Y) (uint32 arithmetic); its top
-# GRAD_BITS bits pick a gradient, the whole word read as int32 / 2^31 is its value.
+# lowbias32(sm ^ X * LATTICE_PRIME_X ^ Y * LATTICE_PRIME_Y) (uint32 arithmetic), a 3D point
+# by lattice_hash3; the top bits pick a gradient (GRAD_BITS of them in 2D, 4 in 3D), the
+# whole word read as int32 / 2^31 is its value.
 LATTICE_PRIME_X = 0x8DA6B343
 LATTICE_PRIME_Y = 0xD8163841
-# The two components of a warp vector use the octave's seed mix xor these.
+LATTICE_PRIME_Z = 0xCB1AB31F
+HASH3_MUL = 0x27D4EB2D  # the 3D hash's odd multiplier (FastNoise Lite's)
+# The components of a warp vector use the octave's seed mix xor these.
 WARP_MIX_X = 0x68E31DA4
 WARP_MIX_Y = 0xB5297A4D
+WARP_MIX_Z = 0x1B56C4E9
 GRAD_BITS = 6
 N_GRAD = 1 << GRAD_BITS
 # Simplex skew of the triangular lattice (Perlin, Gustavson): F2 = (sqrt 3 - 1) / 2 maps a
@@ -262,6 +271,23 @@ SKEW_G2 = float((3.0 - np.sqrt(3.0)) / 6.0)
 # three vertices of a point's triangle reach it; OpenSimplex2S 2/3, smoother, four vertices.
 OS2_R2 = 0.5
 OS2S_R2 = 2.0 / 3.0
+# 3D OpenSimplex2/2S (K.jpg) live on the body-centred cubic lattice: the integer points
+# (grid A) and the cell centres (grid B, hashed with the seed mix xor BCC_FLIP), seen
+# through the orthonormal rotation p -> (2/3)(x + y + z) (1, 1, 1) - p (a half turn about
+# the main diagonal; FastNoise Lite's default orientation for these types), so no lattice
+# plane is axis-aligned.
+BCC_FLIP = 0x5F3759DF
+BCC_ROT = 2.0 / 3.0
+# OpenSimplex2 takes, on each grid, the nearest point and its neighbour along the largest
+# offset axis (K.jpg's traversal). Every other grid point is at least sqrt(1/2) away, so
+# r^2 = 1/2 is the largest radius for which those four vertices are all that reach a point:
+# the noise is continuous. (K.jpg and FastNoise Lite use 0.6 with the same four vertices,
+# which leaves small jumps where the choice changes.) OpenSimplex2S: r^2 = 3/4, the
+# nearest-neighbour distance of the lattice; on each grid five corners of the point's cell
+# can reach it (the nearest, its three neighbours, and the corner across the two axes of
+# largest offset from it).
+OS2_R2_3D = 0.5
+OS2S_R2_3D = 0.75
 
 
 def gradients2() -> np.ndarray:
@@ -271,13 +297,30 @@ def gradients2() -> np.ndarray:
     return np.stack([np.cos(a), np.sin(a)], axis=-1).astype(np.float32)
 
 
+def gradients3() -> np.ndarray:
+    """Perlin's 2002 3D gradients, normalised (16 x 3 float64): row k is the gradient of a
+    hash whose top 4 bits are k. His selection: u = x if k < 8 else y; v = y if k < 4, x if
+    k is 12 or 14, else z; g = -+e_u -+ e_v with bit 0 of k negating u, bit 1 v (the 12 cube
+    edges, 4 of them twice)."""
+    rows = []
+    for k in range(16):
+        u = 0 if k < 8 else 1
+        v = 1 if k < 4 else 0 if k in (12, 14) else 2
+        g = np.zeros(3)
+        g[u] += -1.0 if k & 1 else 1.0
+        g[v] += -1.0 if k & 2 else 1.0
+        rows.append(g / np.sqrt(2.0))
+    return np.array(rows)
+
+
 def seed_mix(seed) -> np.ndarray:
     """The seed mix of an octave seed (uint32): lowbias32 of the seed."""
     return hash32(np.asarray(np.int64(seed) & 0xFFFFFFFF, dtype=np.uint32))
 
 
 def lattice_hash(sm, X, Y) -> np.ndarray:
-    """The uint32 hash of integer lattice points (X, Y) (arrays) for seed mix ``sm``."""
+    """The uint32 hash of 2D integer lattice points (X, Y) (arrays) for seed mix ``sm``:
+    lowbias32(sm ^ X * PRIME_X ^ Y * PRIME_Y)."""
     xs = np.asarray(X, dtype=np.int64).astype(np.uint32)
     ys = np.asarray(Y, dtype=np.int64).astype(np.uint32)
     with np.errstate(over="ignore"):
@@ -286,91 +329,149 @@ def lattice_hash(sm, X, Y) -> np.ndarray:
     return hash32(h)
 
 
-def _grid_max(f, n: int) -> float:
-    """max of f(x, y) over the unit square: a dense grid, then Nelder-Mead from its best."""
-    from scipy.optimize import minimize
+def lattice_hash3(sm, X, Y, Z) -> np.ndarray:
+    """The uint32 hash of 3D lattice points: h = (sm ^ X * PRIME_X ^ Y * PRIME_Y ^
+    Z * PRIME_Z) * HASH3_MUL, then h ^ (h >> 15) (FastNoise Lite's form, cheaper than
+    lowbias32 for the many vertices of 3D noise)."""
+    idx = [np.asarray(a, dtype=np.int64).astype(np.uint32) for a in (X, Y, Z)]
+    with np.errstate(over="ignore"):
+        h = np.uint32(sm) ^ (idx[0] * np.uint32(LATTICE_PRIME_X)) \
+            ^ (idx[1] * np.uint32(LATTICE_PRIME_Y)) ^ (idx[2] * np.uint32(LATTICE_PRIME_Z))
+        h = h * np.uint32(HASH3_MUL)
+    return h ^ (h >> np.uint32(15))
 
-    g = np.linspace(0.0, 1.0, n)
-    gx, gy = np.meshgrid(g, g)
-    b = f(gx, gy)
-    j, i = np.unravel_index(np.argmax(b), b.shape)
-    res = minimize(lambda p: -f(p[0], p[1]), [gx[j, i], gy[j, i]], method="Nelder-Mead",
-                   options={"xatol": 1e-12, "fatol": 1e-16})
-    return float(max(-res.fun, b.max()))
+
+def grid_argmax(f, n: int, dims: int = 2, top: float = 1.0) -> tuple[np.ndarray, float]:
+    """(point, value) of the max of f(*p) over the box [0, top]^dims: a dense n^dims grid,
+    then finer grids zoomed on the best point (each spans two of the previous cells either
+    side) until the step is below 1e-12."""
+    lo = np.zeros(dims)
+    hi = np.full(dims, float(top))
+    best, arg = -np.inf, lo
+    m = n
+    while True:
+        axes = [np.linspace(a, b, m) for a, b in zip(lo, hi)]
+        pts = np.meshgrid(*axes, indexing="ij")
+        v = f(*pts)
+        k = np.unravel_index(np.argmax(v), v.shape)
+        c = np.array([p[k] for p in pts])
+        if float(v[k]) > best:
+            best, arg = float(v[k]), c
+        step = (hi - lo) / (m - 1)
+        if step.max() < 1e-12:
+            return arg, best
+        lo = np.maximum(c - 2 * step, 0.0)
+        hi = np.minimum(c + 2 * step, top)
+        m = 9
 
 
-def _simplex_bound(r2: float, n: int = 201) -> float:
+def _grid_max(f, n: int, dims: int = 2, top: float = 1.0) -> float:
+    return grid_argmax(f, n, dims, top)[1]
+
+
+def simplex_vertices(dims: int) -> np.ndarray:
+    """Lattice vertices around a point of the unit cell (float64 rows, in the lattice's own
+    frame): 2D, the 4 x 4 skewed neighbourhood (unskewed); 3D, both BCC grids over
+    -1..2 per axis. Every vertex that can reach a point of the cell is among them."""
+    if dims == 2:
+        ij = np.array([(i, j) for i in range(-1, 3) for j in range(-1, 3)], np.float64)
+        return ij - ij.sum(1, keepdims=True) * SKEW_G2
+    a = np.array([(i, j, k) for i in range(-1, 3) for j in range(-1, 3) for k in range(-1, 3)],
+                 np.float64)
+    return np.concatenate([a, a + 0.5])
+
+
+def _simplex_bound(r2: float, dims: int = 2, n: int = 201) -> float:
     """max over points of sum_v max(r2 - |d_v|^2, 0)^4 |d_v| over lattice vertices v: the
     largest |noise| any choice of unit gradients gives (each vertex's best gradient is
-    along d_v), over the skewed cell."""
-    verts = [(i, j) for i in range(-1, 3) for j in range(-1, 3)]
+    along d_v). 2D over the skewed unit cell; 3D over [0, 1/2]^3, which the lattice's
+    reflections x -> -x, x -> 1 - x (per axis) map onto the whole cell."""
+    verts = simplex_vertices(dims)
+    top = 1.0 if dims == 2 else 0.5
+    # only vertices within reach of the searched box matter
+    gap = np.maximum(np.maximum(-verts, verts - top), 0.0)
+    verts = verts[(gap ** 2).sum(1) < r2]
 
-    def f(xi, yi):
-        t = (xi + yi) * SKEW_G2
-        x0, y0 = xi - t, yi - t
-        tot = 0.0
-        for i, j in verts:
-            vx = x0 - (i - (i + j) * SKEW_G2)
-            vy = y0 - (j - (i + j) * SKEW_G2)
-            d2 = vx * vx + vy * vy
-            tot = tot + np.maximum(r2 - d2, 0.0) ** 4 * np.sqrt(d2)
-        return tot
+    def f(*p):
+        if dims == 2:
+            t = (p[0] + p[1]) * SKEW_G2
+            p = (p[0] - t, p[1] - t)
+        shape = np.shape(p[0])
+        d2 = sum((np.asarray(c, np.float64).reshape(1, -1) - v[:, None]) ** 2
+                 for c, v in zip(p, verts.T))
+        return (np.maximum(r2 - d2, 0.0) ** 4 * np.sqrt(d2)).sum(0).reshape(shape)
 
-    return _grid_max(f, n)
+    return _grid_max(f, n, dims, top)
 
 
 def _quintic(t):
     return t * t * t * (t * (t * 6 - 15) + 10)
 
 
-def _gradient_bound(n: int = 201) -> float:
+def _gradient_bound(dims: int = 2, n: int = 201) -> float:
     """max over the unit cell of sum_c w_c |d_c| (quintic corner weights w_c, d_c the
-    offset to corner c): the largest |gradient noise| for unit gradients."""
-    def f(x, y):
-        u, v = _quintic(x), _quintic(y)
-        return ((1 - u) * (1 - v) * np.hypot(x, y) + u * (1 - v) * np.hypot(x - 1, y)
-                + (1 - u) * v * np.hypot(x, y - 1) + u * v * np.hypot(x - 1, y - 1))
+    offset to corner c): the largest |gradient noise| for unit gradients (3D: over
+    [0, 1/2]^3, by the cell's mirror symmetry)."""
+    corners = [c for c in np.ndindex(*([2] * dims))]
 
-    return _grid_max(f, n)
+    def f(*p):
+        w = [(_quintic(x), 1 - _quintic(x)) for x in p]
+        tot = 0.0
+        for c in corners:
+            wc, d2 = 1.0, 0.0
+            for x, (u, um), ci in zip(p, w, c):
+                wc = wc * (u if ci else um)
+                d2 = d2 + (x - ci) ** 2
+            tot = tot + wc * np.sqrt(d2)
+        return tot
+
+    return _grid_max(f, n, dims, 1.0 if dims == 2 else 0.5)
 
 
 # the cubic value weights (-t^3 + 2t^2 - t, t^3 - 2t^2 + 1, -t^3 + t^2 + t, t^3 - t^2) have
-# sum |w| <= 3/2, reached at t = 1/2; the 2D tensor product at most 9/4
-CUBIC_BOUND = 2.25
+# sum |w| <= 3/2, reached at t = 1/2; the tensor product at most (3/2)^dims
+CUBIC_BOUND = 1.5
 
 
-def lattice_bounds() -> dict[str, float]:
-    """Bound of |raw noise| per lattice type: the output is raw / bound, so in [-1, 1]."""
-    global _BOUNDS
-    if _BOUNDS is None:
-        _BOUNDS = {"value": 1.0, "value_cubic": CUBIC_BOUND, "perlin": _gradient_bound(),
-                   "opensimplex2": _simplex_bound(OS2_R2),
-                   "opensimplex2s": _simplex_bound(OS2S_R2)}
-    return dict(_BOUNDS)
+def lattice_bounds(dims: int = 2) -> dict[str, float]:
+    """Bound of |raw noise| per lattice type in ``dims`` dimensions: the output is
+    raw / bound, so in [-1, 1]."""
+    b = _BOUNDS.get(dims)
+    if b is None:
+        if dims == 2:
+            b = {"value": 1.0, "value_cubic": CUBIC_BOUND ** 2, "perlin": _gradient_bound(),
+                 "opensimplex2": _simplex_bound(OS2_R2), "opensimplex2s": _simplex_bound(OS2S_R2)}
+        else:
+            b = {"value": 1.0, "value_cubic": CUBIC_BOUND ** 3, "perlin": _gradient_bound(3, 41),
+                 "opensimplex2": _simplex_bound(OS2_R2_3D, 3, 41),
+                 "opensimplex2s": _simplex_bound(OS2S_R2_3D, 3, 41)}
+        _BOUNDS[dims] = b
+    return dict(b)
 
 
-_BOUNDS: dict[str, float] | None = None
+_BOUNDS: dict[int, dict[str, float]] = {}
 LATTICE_TYPES = ("value", "value_cubic", "perlin", "opensimplex2", "opensimplex2s")
 FRACTALS = ("none", "fbm", "ridged", "pingpong")
 WARPS = ("none", "single", "progressive", "independent")
 
 
 def lattice_plan(shape, frequency: float, octaves: int, lacunarity: float,
-                 tileable: bool) -> list[tuple[float, float, int, int]]:
-    """Per octave (freq_x, freq_y, period_x, period_y): lattice units per coordinate unit
-    (pixel) and the lattice wrap (0: none). Octave o has frequency frequency * lacunarity**o;
-    tileable rounds it to a whole number of cells across the image, at least 1."""
-    h, w = shape
+                 tileable: bool) -> list[tuple]:
+    """Per octave the frequencies (x, y[, z]) in lattice units per coordinate unit (pixel or
+    voxel), then the lattice periods (0: none), for an ``(H, W)`` image or ``(D, H, W)``
+    volume: rows (fx, fy, px, py) or (fx, fy, fz, px, py, pz). Octave o has frequency
+    frequency * lacunarity**o; tileable rounds it to a whole number of cells across the
+    image, at least 1."""
+    sizes = tuple(int(s) for s in shape)[::-1]  # (W, H[, D])
     plan = []
     for o in range(octaves):
         with np.errstate(over="ignore"):
             f = float(np.float64(frequency) * np.float64(lacunarity) ** o)
         if tileable:
-            px = max(1, int(round(w * f))) if np.isfinite(f) else 0
-            py = max(1, int(round(h * f))) if np.isfinite(f) else 0
-            plan.append((px / w, py / h, px, py))
+            per = tuple((max(1, int(round(m * f))) if np.isfinite(f) else 0) for m in sizes)
+            plan.append(tuple(p / m for p, m in zip(per, sizes)) + per)
         else:
-            plan.append((f, f, 0, 0))
+            plan.append((f,) * len(sizes) + (0,) * len(sizes))
     return plan
 
 
@@ -383,17 +484,25 @@ def fractal_bounding(octaves: int, gain: float) -> float:
     return 1.0 / total
 
 
-def procedural_defines(ntype: str, wtype: str, fractal: str, warp: str, tileable: bool) -> str:
+def procedural_defines(ntype: str, wtype: str, fractal: str, warp: str, tileable: bool,
+                       dims: int = 2, warp_only: bool = False) -> str:
     """Build options of clkernels/procedural.cl: the variant and the shared constants."""
-    b = lattice_bounds()
+    b = lattice_bounds(dims)
+    if dims == 3:  # the 3D kernels' gradients are Perlin's unnormalised ones, |g| = sqrt 2
+        grad = ("perlin", "opensimplex2", "opensimplex2s")
+        b = {k: v * (float(np.sqrt(2.0)) if k in grad else 1.0) for k, v in b.items()}
     c = {
-        "NTYPE": LATTICE_TYPES.index(ntype), "WTYPE": LATTICE_TYPES.index(wtype),
+        "DIM": dims, "NTYPE": LATTICE_TYPES.index(ntype), "WTYPE": LATTICE_TYPES.index(wtype),
         "FRACTAL": FRACTALS.index(fractal), "WARP": WARPS.index(warp), "TILE": int(tileable),
+        "WARP_ONLY": int(warp_only),
         "LATTICE_PRIME_X": f"{LATTICE_PRIME_X}u", "LATTICE_PRIME_Y": f"{LATTICE_PRIME_Y}u",
+        "LATTICE_PRIME_Z": f"{LATTICE_PRIME_Z}u",
         "WARP_MIX_X": f"{WARP_MIX_X}u", "WARP_MIX_Y": f"{WARP_MIX_Y}u",
-        "GRAD_BITS": GRAD_BITS, "N_GRAD": N_GRAD,
-        "SKEW_F2": f"{SKEW_F2!r}f", "SKEW_G2": f"{SKEW_G2!r}f",
-        "OS2_R2": f"{OS2_R2!r}f", "OS2S_R2": f"{OS2S_R2!r}f",
+        "WARP_MIX_Z": f"{WARP_MIX_Z}u", "BCC_FLIP": f"{BCC_FLIP}u",
+        "GRAD_BITS": GRAD_BITS, "N_GRAD": N_GRAD, "HASH3_MUL": f"{HASH3_MUL}u",
+        "SKEW_F2": f"{SKEW_F2!r}f", "SKEW_G2": f"{SKEW_G2!r}f", "BCC_ROT": f"{BCC_ROT!r}f",
+        "OS2_R2": f"{(OS2_R2 if dims == 2 else OS2_R2_3D)!r}f",
+        "OS2S_R2": f"{(OS2S_R2 if dims == 2 else OS2S_R2_3D)!r}f",
         "INV_BOUND_PERLIN": f"{1.0 / b['perlin']!r}f",
         "INV_BOUND_OS2": f"{1.0 / b['opensimplex2']!r}f",
         "INV_BOUND_OS2S": f"{1.0 / b['opensimplex2s']!r}f",

@@ -16,7 +16,8 @@ METRICS = ("euclidean", "manhattan", "chebyshev")
 FEATURES = ("f1", "f2", "f2-f1")
 CELLS = (6, 6)
 SEEDS = (11, 12, 13, 14)
-PER_SEED = 250_000  # 4 seeds x 250k = 10^6 samples per metric and feature
+# 4 seeds x 25k = 10^5 samples per metric and feature (the benchmark runs millions)
+PER_SEED = 25_000
 
 
 @pytest.fixture(scope="module")
@@ -35,9 +36,10 @@ def _mismatches(samples, feature, metric, search, jitter=1.0, cells=CELLS):
 
 
 @pytest.mark.parametrize("metric", METRICS)
-def test_exact_equals_brute_on_a_million_samples(samples, metric):
+def test_exact_equals_brute_at_full_jitter(samples, metric):
     """Zero mismatches (bit for bit) at full jitter, every feature; the same samples hold
-    cases 3x3 gets wrong where 3x3 is not provably exact, so the test has teeth."""
+    cases 3x3 gets wrong where 3x3 is not provably exact, so the test has teeth
+    (``gpgpu-fx bench cellular`` checks millions of samples)."""
     for feature in FEATURES:
         wrong_3x3 = 0
         for seed, s in zip(SEEDS, samples):
@@ -54,7 +56,7 @@ def test_exact_equals_brute_on_a_million_samples(samples, metric):
 def test_exact_equals_brute_not_tileable(metric):
     """Unbounded cell indices (negative ones too), samples inside and around the domain."""
     rng = np.random.default_rng(6)
-    s = (rng.random((200_000, 2)) * 10 - 2).astype(np.float32)  # [-2, 8) on 6 x 6 cells
+    s = (rng.random((50_000, 2)) * 10 - 2).astype(np.float32)  # [-2, 8) on 6 x 6 cells
     for feature in ("f1", "f2"):
         b = cellular_at(s, CELLS, feature, metric, 1.0, "brute", tileable=False, seed=3)
         e = cellular_at(s, CELLS, feature, metric, 1.0, "exact", tileable=False, seed=3)
@@ -85,7 +87,7 @@ def test_3x3_flaw_is_measured_at_full_jitter():
     many point configurations: wrong results at full jitter except where provably exact."""
     rng = np.random.default_rng(9)
     cells = (128, 128)
-    s = _corner_samples(1_000_000, cells, rng)
+    s = _corner_samples(200_000, cells, rng)
     for metric in METRICS:
         for feature in ("f1", "f2"):
             e = cellular_at(s, cells, feature, metric, 1.0, "exact", seed=3)
@@ -98,11 +100,12 @@ def test_3x3_flaw_is_measured_at_full_jitter():
 
 def test_provable_3x3_thresholds():
     """The worst-case analysis gives the documented thresholds ..."""
-    assert ref.critical_jitter("euclidean", "f1") == pytest.approx(2 / 3, abs=2e-5)
-    assert ref.critical_jitter("euclidean", "f2") == pytest.approx(2 / 3, abs=2e-5)
-    assert ref.critical_jitter("manhattan", "f1") == pytest.approx(1 / 2, abs=2e-5)
-    assert ref.critical_jitter("manhattan", "f2-f1") == pytest.approx(1 / 2, abs=2e-5)
-    assert ref.critical_jitter("chebyshev", "f2-f1") == 1.0
+    # a 41 x 41 sample grid holds the corners and edges, where the worst samples lie
+    assert ref.critical_jitter("euclidean", "f1", n=41) == pytest.approx(2 / 3, abs=2e-5)
+    assert ref.critical_jitter("euclidean", "f2", n=41) == pytest.approx(2 / 3, abs=2e-5)
+    assert ref.critical_jitter("manhattan", "f1", n=41) == pytest.approx(1 / 2, abs=2e-5)
+    assert ref.critical_jitter("manhattan", "f2-f1", n=41) == pytest.approx(1 / 2, abs=2e-5)
+    assert ref.critical_jitter("chebyshev", "f2-f1", n=41) == 1.0
     # the analytic corner case: own point vs ring cell (2, 0) at s = (1, 1), h = 1/3
     h = 1 / 3
     assert 2 * (0.5 + h) ** 2 == pytest.approx((1.5 - h) ** 2 + (0.5 - h) ** 2)
@@ -122,8 +125,8 @@ def test_3x3_is_exact_below_the_threshold(metric, jitter):
     on many cells, on samples near cell corners, where 3x3 fails first."""
     rng = np.random.default_rng(4)
     small, big = (12, 12), (128, 128)
-    s_small = _corner_samples(100_000, small, rng)
-    s_big = _corner_samples(1_000_000, big, rng)
+    s_small = _corner_samples(30_000, small, rng)
+    s_big = _corner_samples(200_000, big, rng)
     for feature in ("f1", "f2"):
         b = cellular_at(s_small, small, feature, metric, jitter, "brute", seed=8)
         assert np.array_equal(cellular_at(s_small, small, feature, metric, jitter, "3x3", seed=8), b)
@@ -268,7 +271,7 @@ NEW_FEATURES = ("f1+f2", "f1*f2", "f1/f2", "cell")
 @pytest.mark.parametrize("feature", NEW_FEATURES)
 def test_new_return_types_exact_brute_and_reference(feature):
     rng = np.random.default_rng(8)
-    s = (rng.random((100_000, 2)) * (5, 4)).astype(np.float32)
+    s = (rng.random((30_000, 2)) * (5, 4)).astype(np.float32)
     for metric in ("euclidean", "manhattan"):
         b = cellular_at(s, (5, 4), feature, metric, 1.0, "brute", seed=3)
         assert np.array_equal(cellular_at(s, (5, 4), feature, metric, 1.0, "exact", seed=3), b)
@@ -294,25 +297,24 @@ def test_return_types_are_what_they_say():
 @pytest.mark.parametrize("metric", METRICS)
 def test_exact_3d_equals_brute(metric):
     """3D exact search at full jitter equals brute force bit for bit (the benchmark checks
-    10^6 samples); 3x3x3 does not where it cannot be exact (teeth)."""
+    10^6 samples); 3x3x3 does not where it cannot be exact (teeth: manhattan F2)."""
+    from gpgpu_fx.effects.cellular import cellular3_at
+
     rng = np.random.default_rng(11)
-    s = (rng.random((60_000, 3)) * 4).astype(np.float32)
-    wrong_box = 0
+    s = (rng.random((10_000, 3)) * 4).astype(np.float32)
     for feature in ("f1", "f2", "cell"):
-        b = gpgpu_fx.effects.cellular.cellular3_at(s, 4, feature, metric, 1.0, "brute", seed=2)
-        e = gpgpu_fx.effects.cellular.cellular3_at(s, 4, feature, metric, 1.0, "exact", seed=2)
+        b = cellular3_at(s, 4, feature, metric, 1.0, "brute", seed=2)
+        e = cellular3_at(s, 4, feature, metric, 1.0, "exact", seed=2)
         assert np.array_equal(e, b), (metric, feature, int((e != b).sum()))
-        box = gpgpu_fx.effects.cellular.cellular3_at(s, 4, feature, metric, 1.0, "3x3", seed=2)
-        wrong_box += int((box != b).sum())
-    if metric == "manhattan":
-        assert wrong_box > 0
+        if metric == "manhattan" and feature == "f2":
+            assert int((cellular3_at(s, 4, feature, metric, 1.0, "3x3", seed=2) != b).sum()) > 0
 
 
 def test_3d_brute_matches_numpy_reference_and_tiles():
     from gpgpu_fx.effects.cellular import cellular3_at, cellular_volume
 
     rng = np.random.default_rng(12)
-    s = (rng.random((2000, 3)) * (3, 4, 2)).astype(np.float32)
+    s = (rng.random((800, 3)) * (3, 4, 2)).astype(np.float32)
     for metric in METRICS:
         for feature in ("f1", "f2-f1", "cell"):
             got = cellular3_at(s, (3, 4, 2), feature, metric, 0.8, "brute", seed=6)

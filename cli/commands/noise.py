@@ -7,7 +7,8 @@ import argparse
 
 from ..common import require_float_file, texture_parser
 
-from gpgpu_fx._noise_tables import FRACTALS, LATTICE_TYPES, WARPS
+from gpgpu_fx._noise_tables import (CELLULAR_FEATURES, CELLULAR_METRICS, FRACTALS,
+                                    LATTICE_TYPES, WARPS)
 
 TYPES = LATTICE_TYPES + ("cellular",)
 
@@ -15,11 +16,13 @@ EPILOG = """examples:
   gpgpu-fx noise -o n.png --type opensimplex2 --fractal ridged --octaves 5 --warp progressive
   gpgpu-fx noise -o v.exr --type value_cubic --frequency 0.02 --fractal fbm --tileable --raw
   gpgpu-fx noise -o c.png --type cellular --cellular-return f2-f1 --warp single --warp-amp 40
+  gpgpu-fx noise -o s.exr --type opensimplex2s --fractal fbm --z 12.5 --raw
   gpgpu-fx noise -o noise.png --size 512x512 --scale 32
   gpgpu-fx noise -o clouds.exr --size 1024x1024 --scale 128 --octaves 6 --tileable --seed 1
   gpgpu-fx noise --dynamic -o 'out/noise.####.png' --frames 1-100 --scale 24
 
---type (or --fractal, --warp, --frequency) renders a noise description (gpgpu_fx.Noise);
+--type (or --fractal, --warp, --frequency, --z) renders a noise description (gpgpu_fx.Noise);
+--z renders the z slice of its 3D noise (animate by stepping z);
 without them the command writes the Moving Noise gradient set's fBm (gpgpu_fx.perlin).
 Values in [-1, 1] are written as 0..1 ((n + 1) / 2), so 8-bit files get 0-255; --raw keeps
 [-1, 1] in float files (EXR, TIFF). With --dynamic, frame N is the table after N time steps;
@@ -35,6 +38,36 @@ def _offset(text: str) -> tuple[float, float]:
     return x, y
 
 
+# (flag, type or choices, default, help) of the valued options
+_OPTIONS = (
+    ("--type", TYPES, None, "noise type of a description (default opensimplex2 when --fractal, "
+     "--warp, --frequency or --z is given)"),
+    ("--frequency", float, None, "lattice cells per pixel of the first octave (default 1/--scale)"),
+    ("--z", float, None, "render a slice of the 3D noise at this z (pixel units; a description)"),
+    ("--fractal", FRACTALS, None, "fractal of a description: none, fbm, ridged, pingpong "
+     "(default none)"),
+    ("--weighted-strength", float, 0.0, "0..1: loud octaves damp the next ones (default 0)"),
+    ("--ping-pong-strength", float, 2.0, "ping-pong fold scale (default 2)"),
+    ("--warp", WARPS, None, "domain warp: none, single, progressive, independent (default none)"),
+    ("--warp-type", LATTICE_TYPES, "opensimplex2", "noise that displaces the coordinates "
+     "(default opensimplex2)"),
+    ("--warp-amp", float, 30.0, "largest displacement in pixels (default 30)"),
+    ("--warp-frequency", float, None, "frequency of the warp (default --frequency)"),
+    ("--warp-octaves", int, 3, "octaves of a progressive or independent warp (default 3)"),
+    ("--cellular-return", CELLULAR_FEATURES, "f1", "--type cellular: the feature (default f1)"),
+    ("--cellular-metric", CELLULAR_METRICS, "euclidean", "--type cellular: the distance "
+     "(default euclidean)"),
+    ("--jitter", float, 1.0, "--type cellular: point jitter 0..1 (default 1)"),
+    ("--scale", float, 32.0, "pixels per lattice cell of the first octave: the feature size "
+     "(default 32)"),
+    ("--octaves", int, None, "octaves, 1..16 (default 1; 3 for a description's fractal)"),
+    ("--lacunarity", float, 2.0, "frequency factor from one octave to the next (default 2)"),
+    ("--gain", float, 0.5, "amplitude factor from one octave to the next (default 0.5)"),
+    ("--seed", int, 0, "0: Perlin's permutation; others a seeded shuffle (and, with --dynamic, "
+     "the seed of every coin toss) (default 0)"),
+)
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = texture_parser(
         sub, "noise", help="gradient noise images (fBm, tileable) and moving-noise frame sequences",
@@ -43,42 +76,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "or, with --dynamic, a sequence of moving-noise frames whose gradient scales walk "
         "0..7..0 on seeded coin tosses.",
         epilog=EPILOG)
-    p.add_argument("--type", choices=TYPES, default=None,
-                   help="noise type of a description (default opensimplex2 when --fractal, "
-                   "--warp or --frequency is given)")
-    p.add_argument("--frequency", type=float, default=None,
-                   help="lattice cells per pixel of the first octave (default 1/--scale)")
-    p.add_argument("--fractal", choices=FRACTALS, default=None,
-                   help="fractal of a description: none, fbm, ridged, pingpong (default none)")
-    p.add_argument("--weighted-strength", type=float, default=0.0,
-                   help="0..1: loud octaves damp the next ones (default 0)")
-    p.add_argument("--ping-pong-strength", type=float, default=2.0,
-                   help="ping-pong fold scale (default 2)")
-    p.add_argument("--warp", choices=WARPS, default=None,
-                   help="domain warp: none, single, progressive, independent (default none)")
-    p.add_argument("--warp-type", choices=LATTICE_TYPES, default="opensimplex2",
-                   help="noise that displaces the coordinates (default opensimplex2)")
-    p.add_argument("--warp-amp", type=float, default=30.0,
-                   help="largest displacement in pixels (default 30)")
-    p.add_argument("--warp-frequency", type=float, default=None,
-                   help="frequency of the warp (default --frequency)")
-    p.add_argument("--warp-octaves", type=int, default=3,
-                   help="octaves of a progressive or independent warp (default 3)")
-    p.add_argument("--cellular-return", default="f1",
-                   help="--type cellular: f1, f2, f2-f1, f1+f2, f1*f2, f1/f2, cell (default f1)")
-    p.add_argument("--jitter", type=float, default=1.0,
-                   help="--type cellular: point jitter 0..1 (default 1)")
-    p.add_argument("--scale", type=float, default=32.0,
-                   help="pixels per lattice cell of the first octave: the feature size (default 32)")
-    p.add_argument("--octaves", type=int, default=None,
-                   help="octaves, 1..16 (default 1; 3 for a description's fractal)")
-    p.add_argument("--lacunarity", type=float, default=2.0,
-                   help="frequency factor from one octave to the next (default 2)")
-    p.add_argument("--gain", type=float, default=0.5,
-                   help="amplitude factor from one octave to the next (default 0.5)")
-    p.add_argument("--seed", type=int, default=0,
-                   help="0: Perlin's permutation; others a seeded shuffle (and, with --dynamic, "
-                   "the seed of every coin toss) (default 0)")
+    for flag, kind, default, text in _OPTIONS:
+        kw = {"choices": kind} if isinstance(kind, tuple) else {"type": kind}
+        p.add_argument(flag, default=default, help=text, **kw)
     p.add_argument("--tileable", action="store_true",
                    help="make the image wrap; cells per image are rounded to whole numbers")
     p.add_argument("--offset", type=_offset, default=(0.0, 0.0), metavar="X,Y",
@@ -108,7 +108,7 @@ def _description(args: argparse.Namespace):
                  warp_type=args.warp_type, warp_amp=args.warp_amp,
                  warp_frequency=args.warp_frequency, warp_octaves=args.warp_octaves,
                  tileable=args.tileable, cellular_return=args.cellular_return,
-                 jitter=args.jitter)
+                 cellular_metric=args.cellular_metric, jitter=args.jitter)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -116,10 +116,14 @@ def run(args: argparse.Namespace) -> int:
     from gpgpu_fx.io import write_image
 
     w, h = args.size
-    described = any(v is not None for v in (args.type, args.fractal, args.warp, args.frequency))
+    described = any(v is not None
+                    for v in (args.type, args.fractal, args.warp, args.frequency, args.z))
     if described and not args.dynamic:
         desc = _description(args)
-        img = desc.image((h, w), offset=args.offset)
+        if args.z is None:
+            img = desc.image((h, w), offset=args.offset)
+        else:  # one slice of the volume: voxel centres at z
+            img = desc.image((1, h, w), offset=(*args.offset, args.z - 0.5))[0]
         if desc.type == "cellular":
             require_float_file(args, "writes cellular distances as they are")
             if not args.raw:  # the cellular command's 0..1 normalisation
@@ -131,7 +135,8 @@ def run(args: argparse.Namespace) -> int:
         write_image(args.output, _to_file(img, args.raw), channels=["Y"])
         return 0
     if described:
-        raise UsageError("--dynamic is moving noise: drop --type, --fractal, --warp and --frequency")
+        raise UsageError("--dynamic is moving noise: drop --type, --fractal, --warp, --frequency "
+                         "and --z")
     params = dict(octaves=args.octaves or 1, lacunarity=args.lacunarity, gain=args.gain,
                   seed=args.seed, tileable=args.tileable, offset=args.offset)
     require_float_file(args, "keeps values in [-1, 1]")

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._noise_tables import CELLULAR_FEATURES
 from ..effects.cellular import cellular, cellular3_at, cellular_at
 from ..runtime import get_device
 from ..timing import time_call, time_host
@@ -101,8 +102,35 @@ def bench_cellular(ctx: BenchContext) -> list[BenchRecord]:
                      "runs on one thread, the OpenCL device on every core")
     rows.append(BenchRecord("cellular", "exact f2-f1 normalised", dev_ms, e2e_ms, 0.0,
                             "mismatch rate", extra={"size": [h, w]}))
+    rows += exact2d_rows(ctx)
     rows += exact3d_rows(ctx)
     ctx.failures.append(_failure_curve(ctx))
+    return rows
+
+
+def exact2d_rows(ctx: BenchContext, per_call: int = 250_000) -> list[BenchRecord]:
+    """2D exact search against brute force at full jitter, every metric and feature: the
+    mismatches over 10^6 uniform samples on 6 x 6 cells, a new seed per call (the tests
+    check 10^5)."""
+    total = 100_000 if ctx.quick else 1_000_000
+    rows = []
+    for metric in ("euclidean", "manhattan", "chebyshev"):
+        rng = np.random.default_rng(21)
+        wrong = dict.fromkeys(CELLULAR_FEATURES, 0)
+        done, seed = 0, 60
+        while done < total:
+            n = min(per_call, total - done)
+            s = (rng.random((n, 2)) * 6).astype(np.float32)
+            for feature in CELLULAR_FEATURES:
+                b = cellular_at(s, 6, feature, metric, 1.0, "brute", seed=seed)
+                e = cellular_at(s, 6, feature, metric, 1.0, "exact", seed=seed)
+                wrong[feature] += int((e != b).sum())
+            done += n
+            seed += 1
+        rows.append(BenchRecord("cellular", f"2D exact {metric} every feature", None, None,
+                                sum(wrong.values()) / (len(wrong) * total), "mismatch rate",
+                                extra={"samples": total, "mismatches_vs_brute": wrong,
+                                       "cells": [6, 6]}))
     return rows
 
 

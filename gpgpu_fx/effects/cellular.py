@@ -67,7 +67,8 @@ from typing import Literal, Sequence
 
 import numpy as np
 
-from .._noise_tables import (cell_offsets, cells_pair, cells_triple, cellular_defines,
+from .._noise_tables import (CELLULAR_FEATURES, CELLULAR_METRICS, cell_offsets, cells_pair,
+                             cells_triple, cellular_defines,
                              check_jitter, hash32, offset_range, seed_hash)
 from ..errors import UsageError
 from ..image import DeviceImage
@@ -78,8 +79,8 @@ from .bounds import reduce_buffer
 Feature = Literal["f1", "f2", "f2-f1", "f1+f2", "f1*f2", "f1/f2", "cell"]
 Metric = Literal["euclidean", "manhattan", "chebyshev"]
 Search = Literal["exact", "3x3", "5x5", "brute"]
-FEATURES = {"f1": 0, "f2": 1, "f2-f1": 2, "f1+f2": 3, "f1*f2": 4, "f1/f2": 5, "cell": 6}
-METRICS = {"euclidean": 0, "manhattan": 1, "chebyshev": 2}
+FEATURES = {f: i for i, f in enumerate(CELLULAR_FEATURES)}
+METRICS = {m: i for i, m in enumerate(CELLULAR_METRICS)}
 SEARCHES = {"3x3": 0, "5x5": 1, "brute": 2, "exact": 3}
 
 _cells = cells_pair
@@ -122,15 +123,17 @@ def _options(feature: str, metric: str, search: str, tileable: bool) -> str:
 
 
 class _Setup:
-    """What both evaluation kernels take: validated parameters as kernel arguments, the
-    build options, and a pass-2 scratch buffer (one float per sample, exact search only)."""
+    """What the evaluation kernels take: validated parameters as kernel arguments, the
+    build options, and a pass-2 scratch buffer (one float per sample, exact search only).
+    ``ints`` holds the cells per axis (a third axis of 1 in 2D)."""
 
-    def __init__(self, cells, feature, metric, jitter, search, tileable, seed, device, n):
-        self.cx, self.cy = _cells(cells)
+    def __init__(self, cells, feature, metric, jitter, search, tileable, seed, device, n,
+                 dims: int = 2):
+        self.cells = _cells(cells) if dims == 2 else cells_triple(cells)
         self.opts = _options(feature, metric, search, tileable)
         self.dev = device or get_device()
         omin, omax = offset_range(jitter)
-        self.ints = (np.int32(self.cx), np.int32(self.cy))
+        self.ints = tuple(np.int32(c) for c in self.cells + (1,) * (3 - dims))
         self.rest = (seed_hash(seed), _jitter(jitter), omin, omax)
         self.scratch_bytes = 4 * n if search == "exact" else 4
         self.scratch = self.dev.alloc(self.scratch_bytes)
@@ -228,9 +231,9 @@ def cellular(
     dev = st.dev
     out = DeviceImage.empty((h, w), np.float32, dev, host_backed=not to_device)
     gsz, lsz, chunk = _grid_layout(w, h, dev)
-    sx, sy = np.float32(st.cx / w), np.float32(st.cy / h)
+    sx, sy = np.float32(st.cells[0] / w), np.float32(st.cells[1] / h)
     dev.launch(st.kernel("cellular_grid"), gsz, lsz, out.buffer, st.scratch, np.int32(w),
-               np.int32(h), np.int32(chunk), *st.ints, sx, sy, *st.rest,
+               np.int32(h), np.int32(chunk), *st.ints[:2], sx, sy, *st.rest,
                label=f"cellular {search}")
     st.done()
     if normalize:
@@ -285,16 +288,24 @@ def cellular_at(
         ``N`` float32 distances; the grid texture with ``normalize=False`` equals this at
         its pixel centres, bit for bit.
     """
-    pts = _samples(samples, 2)
+    return _points_eval(samples, 2, cells, feature, metric, jitter, search, tileable, seed,
+                        device)
+
+
+def _points_eval(samples, dims: int, cells, feature, metric, jitter, search, tileable, seed,
+                 device) -> np.ndarray:
+    """The 2D or 3D point kernel over ``samples`` (N x dims)."""
+    pts = _samples(samples, dims)
     n = pts.shape[0]
     if n == 0:
         return np.empty(0, np.float32)
-    st = _Setup(cells, feature, metric, jitter, search, tileable, seed, device, n)
+    st = _Setup(cells, feature, metric, jitter, search, tileable, seed, device, n, dims)
     src = DeviceImage.from_numpy(pts, st.dev)
     out = DeviceImage.empty((n, 1), np.float32, st.dev, host_backed=True)
     g, l, chunk = chunk_grid(n, st.dev)
-    st.dev.launch(st.kernel("cellular_points_eval"), g, l, src.buffer, out.buffer, st.scratch,
-                  np.int32(n), np.int32(chunk), *st.ints, *st.rest, label=f"cellular_at {search}")
+    name = "cellular_points_eval" if dims == 2 else "cellular3_points_eval"
+    st.dev.launch(st.kernel(name), g, l, src.buffer, out.buffer, st.scratch, np.int32(n),
+                  np.int32(chunk), *st.ints, *st.rest, label=f"{name} {search}")
     st.done()
     return out.to_numpy()[:, 0]
 
@@ -341,25 +352,8 @@ def cellular3_at(
     numpy.ndarray
         ``N`` float32 values.
     """
-    pts = _samples(samples, 3)
-    n = pts.shape[0]
-    if n == 0:
-        return np.empty(0, np.float32)
-    cx, cy, cz = cells_triple(cells)
-    opts = _options(feature, metric, search, tileable)
-    dev = device or get_device()
-    omin, omax = offset_range(jitter)
-    scratch_bytes = 4 * n if search == "exact" else 4
-    scratch = dev.alloc(scratch_bytes)
-    src = DeviceImage.from_numpy(pts, dev)
-    out = DeviceImage.empty((n, 1), np.float32, dev, host_backed=True)
-    g, l, chunk = chunk_grid(n, dev)
-    dev.launch(dev.kernel("cellular.cl", "cellular3_points_eval", opts), g, l, src.buffer,
-               out.buffer, scratch, np.int32(n), np.int32(chunk), np.int32(cx), np.int32(cy),
-               np.int32(cz), seed_hash(seed), _jitter(jitter), omin, omax,
-               label=f"cellular3_at {search}")
-    dev.release(scratch, scratch_bytes)
-    return out.to_numpy()[:, 0]
+    return _points_eval(samples, 3, cells, feature, metric, jitter, search, tileable, seed,
+                        device)
 
 
 def cellular_volume(shape: Sequence[int], cells: int | Sequence[int] = 4, **kwargs) -> np.ndarray:

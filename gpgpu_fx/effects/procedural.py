@@ -1,34 +1,43 @@
 """Procedural noise from one small description: lattice type, fractal, domain warp.
 
 :class:`Noise` says what to render (``type``, ``frequency``, ``seed``, ``fractal``,
-``warp``, ...); :func:`noise` renders it as an image (the registered effect, so a pipeline
-TOML names the same fields as ``params``), :meth:`Noise.at` at arbitrary points, and the
-CLI's ``gpgpu-fx noise --type ...`` builds one from its options.
+``warp``, ...); :func:`noise` renders it as an ``(H, W)`` image or a ``(D, H, W)`` volume
+(the registered effect, so a pipeline TOML names the same fields as ``params``),
+:meth:`Noise.at` at arbitrary 2D or 3D points, and the CLI's ``gpgpu-fx noise --type ...``
+builds one from its options. The description does not fix the dimension: the call does.
 
 Types
 -----
 ``value``, ``value_cubic``, ``perlin`` (gradient noise with unit gradients and Perlin's
-quintic fade), ``opensimplex2`` and ``opensimplex2s`` (K.jpg's OpenSimplex2 family on the
-triangular simplex lattice; 2S is the smoother variant with the larger kernel), and
-``cellular`` (:func:`gpgpu_fx.cellular`'s exact search, evaluated at the noise's
-coordinates). Every lattice type is divided by its derived bound, so values lie in
-[-1, 1]. Hashes differ from FastNoise Lite's, so values do too; the look does not.
+quintic fade), ``opensimplex2`` and ``opensimplex2s`` (K.jpg's OpenSimplex2 family: in 2D
+the triangular simplex lattice, in 3D the body-centred cubic lattice in FastNoise Lite's
+default rotation; 2S is the smoother variant with the larger kernel), and ``cellular``
+(:func:`gpgpu_fx.cellular`'s and :func:`gpgpu_fx.cellular3_at`'s exact search, evaluated
+at the noise's coordinates). Every lattice type is divided by its derived bound, so values
+lie in [-1, 1]. Hashes differ from FastNoise Lite's, so values do too; the look does not.
+3D OpenSimplex2 keeps K.jpg's four vertices (the nearest two points of each cubic grid)
+with the radius r^2 = 1/2 for which they are all that reach a point, so it is continuous;
+K.jpg's and FastNoise Lite's 0.6 leaves small jumps (see ``gpgpu_fx._noise_tables``).
 
 Fractals and warps
 ------------------
 FastNoise Lite's semantics (see :mod:`gpgpu_fx.reference.procedural`): ``fbm``,
 ``ridged``, ``pingpong`` over ``octaves`` with ``lacunarity``, ``gain`` and
-``weighted_strength``; domain warp ``single``, ``progressive`` or ``independent``, by any
-lattice type (``warp_type``: ``opensimplex2`` is the simplex warp, ``perlin`` the gradient
-warp), displacing coordinates by at most ``warp_amp`` coordinate units.
+``weighted_strength``, for every type (cellular included: each octave contributes its raw
+feature, where FastNoise Lite subtracts 1 from distances first); domain warp ``single``,
+``progressive`` or ``independent``, by any lattice type (``warp_type``: ``opensimplex2`` is
+the simplex warp, ``perlin`` the gradient warp), displacing coordinates by at most
+``warp_amp`` coordinate units.
 
 Coordinates
 -----------
-Coordinate units are pixels: pixel (j, i) of an image is the point
-``(i + 0.5 + offset_x, j + 0.5 + offset_y)``, and a lattice type samples that point times
+Coordinate units are pixels (voxels): pixel (j, i) of an image is the point
+``(i + 0.5 + offset_x, j + 0.5 + offset_y)``, voxel (k, j, i) of a volume the point
+``(i + 0.5, j + 0.5, k + 0.5) + offset``, and a lattice type samples that point times
 ``frequency`` (FastNoise Lite's convention). ``tileable`` rounds each octave's (and each
-warp octave's) frequency to a whole number of cells across the image so the image wraps;
-the simplex lattice has no rectangular period, so OpenSimplex2/2S cannot tile.
+warp octave's) frequency to a whole number of cells across the image (volume) so it wraps
+on every axis; the simplex lattices have no rectangular period, so OpenSimplex2/2S cannot
+tile.
 """
 
 from __future__ import annotations
@@ -42,8 +51,9 @@ from typing import Any, Literal
 
 import numpy as np
 
-from .._noise_tables import (FRACTALS, LATTICE_TYPES, WARPS, fractal_bounding, gradients2,
-                             lattice_plan, procedural_defines)
+from .._noise_tables import (CELLULAR_FEATURES, CELLULAR_METRICS, FRACTALS, LATTICE_TYPES,
+                             WARPS, fractal_bounding, gradients2, lattice_plan,
+                             procedural_defines)
 from ..errors import UsageError
 from ..image import DeviceImage
 from ..registry import register
@@ -154,6 +164,8 @@ class Noise:
         _choice("fractal", self.fractal, FRACTALS)
         _choice("warp", self.warp, WARPS)
         _choice("warp_type", self.warp_type, LATTICE_TYPES)
+        _choice("cellular_return", self.cellular_return, CELLULAR_FEATURES)
+        _choice("cellular_metric", self.cellular_metric, CELLULAR_METRICS)
         _number("frequency", self.frequency, positive=True)
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)):
             raise UsageError(f"noise seed must be an integer, got {self.seed!r}")
@@ -172,8 +184,6 @@ class Noise:
         if self.tileable and self.warp != "none" and \
                 self.warp_type in ("opensimplex2", "opensimplex2s"):
             raise UsageError("a tileable warp needs warp_type value, value_cubic or perlin")
-        if self.type == "cellular" and self.fractal != "none":
-            raise UsageError("cellular noise takes no fractal (use fractal='none')")
         for name in ("lacunarity", "gain"):  # geometric series must stay finite
             with np.errstate(over="ignore"):
                 top = float(np.float64(getattr(self, name)) ** (MAX_OCTAVES - 1))
@@ -207,73 +217,111 @@ class Noise:
         return dataclasses.replace(self, **changes)
 
     # -- rendering ----------------------------------------------------------------------------
-    def image(self, shape, *, offset=(0.0, 0.0), to_device: bool = False,
+    def image(self, shape, *, offset=None, to_device: bool = False,
               device: Device | None = None):
-        """Render an ``H x W`` float32 image in [-1, 1] (cellular: its raw feature).
+        """Render an ``(H, W)`` image or a ``(D, H, W)`` volume, float32 in [-1, 1]
+        (cellular: its raw feature).
 
         Parameters
         ----------
         shape
-            ``(height, width)``.
+            ``(height, width)`` or ``(depth, height, width)``.
         offset
-            ``(x, y)`` coordinate of the image's top-left corner.
+            Coordinate of the first sample's corner: ``(x, y)`` or ``(x, y, z)`` (default 0).
         to_device
-            Return a :class:`DeviceImage` instead of numpy.
+            Return a :class:`DeviceImage` instead of numpy (a volume's slices stacked
+            vertically: ``(D * H, W)``).
         device
             OpenCL device (the default device when omitted).
         """
-        h, w = _shape(shape)
-        ox, oy = _offset(offset, max(h, w))
+        shape = _shape(shape)
+        dims = len(shape)
+        origin = _offset(offset, dims, max(shape))
         dev = device or get_device()
-        plans = self._plans((h, w), max(abs(ox), abs(oy)) + max(h, w) + 1.0)
+        plans = self._plans(shape, max(abs(v) for v in origin) + max(shape) + 1.0)
+        d, h, w = (1,) * (3 - dims) + shape
+        n = d * h * w
+        gsz, lsz, seg = _row_grid(d * h, w, dev)
+        grid = (np.int32(w), np.int32(h), np.int32(d), np.int32(seg),
+                np.array(origin + (0.0,) * (4 - dims), np.float32).view(cl.cltypes.float4)[0])
+        flat = (d * h, w)
         if self.type == "cellular":
-            return _cellular_image(self, (h, w), (ox, oy), plans, to_device, dev)
-        out = DeviceImage.empty((h, w), np.float32, dev, host_backed=not to_device)
-        gsz, lsz, seg = _row_grid(h, w, dev)
-        with self._scratch(dev, h * w) as (amp, wx, wy):
-            dev.launch(self._kernel(dev, "proc_image"), gsz, lsz, out.buffer, amp, wx, wy,
-                       np.int32(w), np.int32(h), np.int32(seg), np.float32(ox), np.float32(oy),
-                       *self._args(dev, plans), label=f"noise {self.type}")
-        return out if to_device else out.to_numpy()
+            coords = self._warped(dev, "proc_grid", n, dims, plans, (gsz, lsz), grid) \
+                if self.warp != "none" else \
+                [np.ascontiguousarray(np.broadcast_to(c, shape), np.float32).ravel()
+                 for c in _sample_grid(shape, origin)]
+            out = self._cellular(dev, coords, dims, plans, flat)
+        else:
+            out = DeviceImage.empty(flat, np.float32, dev, host_backed=not to_device)
+            with self._scratch(dev, n, dims) as (amp, wx, wy, wz):
+                dev.launch(self._kernel(dev, "proc_grid", dims), gsz, lsz, out.buffer, amp, wx,
+                           wy, wz, *grid, *self._args(dev, plans, dims),
+                           label=f"noise {self.type} {dims}D")
+        if to_device:
+            return out
+        return out.to_numpy().reshape(shape)
 
-    def at(self, x, y, *, device: Device | None = None) -> np.ndarray:
-        """The noise at arbitrary points (coordinate units, broadcast; float32 result).
+    def at(self, x, y=None, z=None, *, device: Device | None = None) -> np.ndarray:
+        """The noise at arbitrary points, 2D or 3D (coordinate units; float32 result).
+
+        Parameters
+        ----------
+        x, y, z
+            Coordinate arrays (broadcast together; ``z`` given: 3D noise), or ``x`` alone
+            an ``N x 2`` or ``N x 3`` array of points.
+        device
+            OpenCL device (the default device when omitted).
 
         Tileable descriptions need an image size to tile over, so they are refused here.
         """
         if self.tileable:
             raise UsageError("Noise.at evaluates untiled noise; set tileable=False")
-        bx, by = np.broadcast_arrays(np.asarray(x, np.float64), np.asarray(y, np.float64))
-        shape = bx.shape
-        xs = np.ascontiguousarray(bx, np.float32).ravel()
-        ys = np.ascontiguousarray(by, np.float32).ravel()
-        n = xs.size
+        if y is None:
+            pts = np.asarray(x, np.float64)
+            if pts.ndim != 2 or pts.shape[1] not in (2, 3):
+                raise UsageError(f"Noise.at(points) takes an N x 2 or N x 3 array, got shape "
+                                 f"{pts.shape}")
+            comps = list(pts.T)
+        else:
+            comps = [x, y] + ([] if z is None else [z])
+        comps = np.broadcast_arrays(*(np.asarray(c, np.float64) for c in comps))
+        shape = comps[0].shape if y is not None else comps[0].shape[:1]
+        dims = len(comps)
+        cs = [np.ascontiguousarray(c, np.float32).ravel() for c in comps]
+        n = cs[0].size
         if n == 0:
             return np.empty(shape, np.float32)
-        top = max(float(np.abs(xs).max()), float(np.abs(ys).max())) + 1.0
+        top = max(float(np.abs(c).max()) for c in cs) + 1.0
         if not math.isfinite(top) or top >= _MAX_COORD:
             raise UsageError("noise points must be finite and within +-2^24 coordinate units")
+        if n >= 2**31 // 4:
+            raise UsageError("at most 2^29 noise points per call")
         dev = device or get_device()
-        plans = self._plans((1, 1), top)
-        if self.type == "cellular":
-            raise UsageError("Noise.at does not evaluate cellular; use gpgpu_fx.cellular_at")
-        sx = DeviceImage.from_numpy(xs.reshape(1, -1), dev)
-        sy = DeviceImage.from_numpy(ys.reshape(1, -1), dev)
-        out = DeviceImage.empty((1, n), np.float32, dev, host_backed=True)
+        plans = self._plans((1,) * dims, top)
         g, l, chunk = chunk_grid(n, dev)
-        with self._scratch(dev, n) as (amp, wx, wy):
-            dev.launch(self._kernel(dev, "proc_points"), g, l, sx.buffer, sy.buffer, out.buffer,
-                       amp, wx, wy, np.int32(n), np.int32(chunk), *self._args(dev, plans),
-                       label=f"noise points {self.type}")
+        src = [DeviceImage.from_numpy(c.reshape(1, -1), dev) for c in cs]
+        bufs = [s.buffer for s in src] + ([src[0].buffer] if dims == 2 else [])
+        pts = (np.int32(n), np.int32(chunk))
+        if self.type == "cellular":
+            coords = self._warped(dev, "proc_points", n, dims, plans, (g, l), pts, bufs) \
+                if self.warp != "none" else cs
+            out = self._cellular(dev, coords, dims, plans, (1, n))
+        else:
+            out = DeviceImage.empty((1, n), np.float32, dev, host_backed=True)
+            with self._scratch(dev, n, dims) as (amp, wx, wy, wz):
+                dev.launch(self._kernel(dev, "proc_points", dims), g, l, *bufs, out.buffer, amp,
+                           wx, wy, wz, *pts, *self._args(dev, plans, dims),
+                           label=f"noise points {self.type} {dims}D")
         return out.to_numpy().reshape(shape)
 
     # -- internals ------------------------------------------------------------------------------
     @contextlib.contextmanager
-    def _scratch(self, dev: Device, n: int):
-        """Pooled per-sample buffers (weight, warped x, warped y); 4-byte stand-ins for those
+    def _scratch(self, dev: Device, n: int, dims: int):
+        """Pooled per-sample buffers (weight, warped x, y, z); 4-byte stand-ins for those
         this description does not use."""
-        sizes = (4 * n if self.fractal != "none" else 4,
-                 4 * n if self.warp != "none" else 4, 4 * n if self.warp != "none" else 4)
+        warp = self.warp != "none"
+        sizes = (4 * n if self.fractal != "none" else 4, 4 * n if warp else 4,
+                 4 * n if warp else 4, 4 * n if warp and dims == 3 else 4)
         bufs = [dev.alloc(b) for b in sizes]
         try:
             yield bufs
@@ -282,8 +330,8 @@ class Noise:
                 dev.release(buf, b)
 
     def _plans(self, shape, extent: float):
-        """(noise octaves, warp octaves) rows (freq x, freq y, period x, period y), checked to
-        keep every lattice coordinate a float32 can resolve."""
+        """(noise octaves, warp octaves) as ``lattice_plan`` rows, checked to keep every
+        lattice coordinate a float32 can resolve."""
         n_oct = self.octaves if self.fractal != "none" else 1
         plan = lattice_plan(shape, self.frequency, n_oct, self.lacunarity, self.tileable)
         wplan: list = []
@@ -292,104 +340,147 @@ class Noise:
             w_oct = 1 if self.warp == "single" else self.warp_octaves
             wplan = lattice_plan(shape, wf, w_oct, self.lacunarity, self.tileable)
         reach = extent + (self.warp_amp if self.warp != "none" else 0.0)
-        for fx, fy, _, _ in plan + wplan:
-            top = max(fx, fy) * reach
+        for row in plan + wplan:
+            top = max(row[:len(shape)]) * reach
             if not math.isfinite(top) or top >= _MAX_COORD:
                 raise UsageError("the finest octave reaches lattice coordinates beyond 2^24 "
                                  "(float32 keeps no fraction there): lower the frequency, "
                                  "octaves, lacunarity or offset")
         return plan, wplan
 
-    def _kernel(self, dev: Device, name: str):
+    def _kernel(self, dev: Device, name: str, dims: int, warp_only: bool = False):
+        """The kernel of this variant; the warp-only pass and the octave fold (cellular)
+        are built with only the options they use, so variants share them."""
         wtype = self.warp_type if self.warp != "none" else "value"
-        ntype = self.type if self.type != "cellular" else "value"
-        opts = procedural_defines(ntype, wtype, self.fractal, self.warp, self.tileable)
+        if warp_only:
+            opts = procedural_defines("value", wtype, "none", self.warp, self.tileable, dims, True)
+        elif name == "proc_accumulate":
+            opts = procedural_defines("value", "value", self.fractal, "none", False, dims)
+        else:
+            opts = procedural_defines(self.type, wtype, self.fractal, self.warp, self.tileable,
+                                      dims)
         return dev.kernel(_CL, name, opts)
 
-    def _args(self, dev: Device, plans) -> tuple:
+    def _fp(self, n_oct: int):
+        return np.array([fractal_bounding(n_oct, self.gain), self.gain, self.weighted_strength,
+                         self.ping_pong_strength], np.float32).view(cl.cltypes.float4)[0]
+
+    def _args(self, dev: Device, plans, dims: int) -> tuple:
         plan, wplan = plans
-        n_oct = len(plan)
-        fp = np.array([fractal_bounding(n_oct, self.gain), self.gain, self.weighted_strength,
-                       self.ping_pong_strength], np.float32).view(cl.cltypes.float4)[0]
         wamp = self.warp_amp * (1.0 if self.warp == "single"
                                 else fractal_bounding(max(len(wplan), 1), self.gain))
         wp = np.array([wamp, self.gain], np.float32).view(cl.cltypes.float2)[0]
-        return (_grad_buffer(dev), _const(dev, plan), np.int32(n_oct), fp,
-                np.uint32(int(self.seed) & 0xFFFFFFFF), _const(dev, wplan or [(0, 0, 0, 0)]),
-                np.int32(len(wplan)), wp)
+        return (_grad_buffer(dev), _octaves(dev, plan, dims), np.int32(len(plan)),
+                self._fp(len(plan)), np.uint32(int(self.seed) & 0xFFFFFFFF),
+                _octaves(dev, wplan, dims), np.int32(len(wplan)), wp)
 
+    def _warped(self, dev: Device, name: str, n: int, dims: int, plans, grid, sizes,
+                inputs=()) -> list[np.ndarray]:
+        """The warped coordinates of every sample (host arrays x, y[, z]): the warp pass
+        alone, for noises evaluated elsewhere (cellular)."""
+        pos = [DeviceImage.empty((1, n), np.float32, dev, host_backed=True) for _ in range(dims)]
+        wz = pos[2].buffer if dims == 3 else pos[0].buffer
+        stand_in = dev.alloc(4)
+        dev.launch(self._kernel(dev, name, dims, warp_only=True), *grid, *inputs, stand_in,
+                   stand_in, pos[0].buffer, pos[1].buffer, wz, *sizes,
+                   *self._args(dev, plans, dims), label="noise warp")
+        dev.release(stand_in, 4)
+        return [p.to_numpy().ravel() for p in pos]
 
-def _const(dev: Device, rows) -> "cl.Buffer":
-    arr = np.ascontiguousarray(np.array(rows, np.float32).reshape(-1, 4))
-    return cl.Buffer(dev.context, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=arr)
+    def _cellular(self, dev: Device, coords, dims: int, plans, shape) -> DeviceImage:
+        """Cellular at coordinates times each octave's frequency, the octaves folded by the
+        fractal on the device."""
+        from .cellular import cellular3_at, cellular_at
+
+        plan = plans[0]
+        n = coords[0].size
+        evaluate = cellular_at if dims == 2 else cellular3_at
+
+        def octave(o: int) -> np.ndarray:
+            freq, per = plan[o][:dims], plan[o][dims:]
+            pts = np.stack([c * np.float32(f) for c, f in zip(coords, freq)], axis=-1)
+            return evaluate(pts, per if self.tileable else (1,) * dims, self.cellular_return,
+                            self.cellular_metric, self.jitter, "exact", tileable=self.tileable,
+                            seed=int(self.seed) + o, device=dev)
+
+        if self.fractal == "none":
+            return DeviceImage.from_numpy(octave(0).reshape(shape), dev)
+        out = DeviceImage.empty(shape, np.float32, dev, host_backed=True)
+        amp = dev.alloc(4 * n)
+        g, l, chunk = chunk_grid(n, dev)
+        for o in range(len(plan)):
+            vals = DeviceImage.from_numpy(octave(o).reshape(1, -1), dev)
+            dev.launch(self._kernel(dev, "proc_accumulate", dims), g, l, out.buffer, amp,
+                       vals.buffer, np.int32(n), np.int32(chunk), np.int32(o),
+                       self._fp(len(plan)), label="noise cellular octave")
+        dev.release(amp, 4 * n)
+        return out
 
 
 _GRADS: "weakref.WeakKeyDictionary[Device, cl.Buffer]" = weakref.WeakKeyDictionary()
 
 
 def _grad_buffer(dev: Device) -> "cl.Buffer":
-    """The gradient table (x components, then y), one buffer per device."""
+    """The 2D gradient table (x components, then y), one buffer per device (the 3D kernels
+    compute their gradients from hash bits and ignore it)."""
     buf = _GRADS.get(dev)
     if buf is None:
         g = gradients2()
-        buf = _GRADS[dev] = _const_flat(dev, np.concatenate([g[:, 0], g[:, 1]]))
+        flags = cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR
+        buf = _GRADS[dev] = cl.Buffer(dev.context, flags,
+                                      hostbuf=np.ascontiguousarray(g.T.ravel(), np.float32))
     return buf
 
 
-def _const_flat(dev: Device, arr: np.ndarray) -> "cl.Buffer":
-    return cl.Buffer(dev.context, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR,
-                     hostbuf=np.ascontiguousarray(arr, np.float32))
+def _octaves(dev: Device, rows, dims: int) -> "cl.Buffer":
+    """Octave rows as the kernel's float8 (fx, fy, fz, 0, px, py, pz, 0)."""
+    arr = np.zeros((max(len(rows), 1), 8), np.float32)
+    for o, row in enumerate(rows):
+        arr[o, :dims] = row[:dims]
+        arr[o, 4:4 + dims] = row[dims:]
+    return cl.Buffer(dev.context, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=arr)
 
 
-def _shape(shape) -> tuple[int, int]:
+def _shape(shape) -> tuple[int, ...]:
     try:
-        h, w = (int(s) for s in shape)
+        dims = tuple(int(s) for s in shape)
     except (TypeError, ValueError, OverflowError):
-        raise UsageError(f"shape must be (height, width), got {shape!r}") from None
-    if h <= 0 or w <= 0 or h * w >= 2**31 // 3:
-        raise UsageError(f"shape must be positive and under 2^31 / 3 pixels, got {shape!r}")
-    return h, w
+        raise UsageError(f"shape must be (height, width) or (depth, height, width), got "
+                         f"{shape!r}") from None
+    if len(dims) not in (2, 3) or min(dims) <= 0 or math.prod(dims) >= 2**31 // 4:
+        raise UsageError(f"shape must be 2 or 3 positive sizes, under 2^29 samples, got "
+                         f"{shape!r}")
+    return dims
 
 
-def _offset(offset, size: int) -> tuple[float, float]:
+def _offset(offset, dims: int, size: int) -> tuple[float, ...]:
+    if offset is None:
+        return (0.0,) * dims
     try:
-        ox, oy = (float(v) for v in offset)
+        vals = tuple(float(v) for v in offset)
     except (TypeError, ValueError, OverflowError):
-        raise UsageError(f"offset must be (x, y) numbers, got {offset!r}") from None
-    if not (math.isfinite(ox) and math.isfinite(oy)) or max(abs(ox), abs(oy)) + size >= _MAX_COORD:
-        raise UsageError(f"offset must be finite and within +-2^24, got ({ox:g}, {oy:g})")
-    return ox, oy
+        raise UsageError(f"offset must be {dims} numbers, got {offset!r}") from None
+    if len(vals) != dims:
+        raise UsageError(f"offset must be {dims} numbers for a {dims}D shape, got {offset!r}")
+    if not all(math.isfinite(v) for v in vals) or max(abs(v) for v in vals) + size >= _MAX_COORD:
+        raise UsageError(f"offset must be finite and within +-2^24, got {offset!r}")
+    return vals
 
 
-def _cellular_image(desc: Noise, shape, offset, plans, to_device: bool, dev: Device):
-    """Cellular at the (possibly warped) pixel coordinates times the frequency."""
-    from .cellular import cellular_at
-
-    h, w = shape
-    if desc.warp != "none":
-        pos = [DeviceImage.empty((h, w), np.float32, dev, host_backed=True) for _ in range(2)]
-        gsz, lsz, seg = _row_grid(h, w, dev)
-        dev.launch(desc._kernel(dev, "proc_warp_image"), gsz, lsz, pos[0].buffer, pos[1].buffer,
-                   np.int32(w),
-                   np.int32(h), np.int32(seg), np.float32(offset[0]), np.float32(offset[1]),
-                   *desc._args(dev, plans), label="noise warp")
-        px, py = (p.to_numpy() for p in pos)
-    else:
-        px, py = (np.asarray(a, np.float32) for a in np.meshgrid(
-            np.arange(w, dtype=np.float32) + np.float32(0.5) + np.float32(offset[0]),
-            np.arange(h, dtype=np.float32) + np.float32(0.5) + np.float32(offset[1])))
-    fx, fy, cx, cy = plans[0][0]
-    pts = np.stack([px.ravel() * np.float32(fx), py.ravel() * np.float32(fy)], axis=-1)
-    cells = (cx, cy) if desc.tileable else (1, 1)
-    v = cellular_at(pts, cells, desc.cellular_return, desc.cellular_metric, desc.jitter,
-                    "exact", tileable=desc.tileable, seed=desc.seed, device=dev)
-    img = v.reshape(h, w)
-    return DeviceImage.from_numpy(img, dev) if to_device else img
+def _sample_grid(shape, origin) -> list[np.ndarray]:
+    """Sample centres (x, y[, z]) of an image or volume, float32 as the kernel forms them."""
+    sizes = shape[::-1]
+    out = []
+    for a, (m, o) in enumerate(zip(sizes, origin)):
+        sh = [1] * len(shape)
+        sh[len(shape) - 1 - a] = m
+        out.append((np.arange(m, dtype=np.float32) + np.float32(0.5) + np.float32(o)).reshape(sh))
+    return out
 
 
 @register("noise", inputs=())
 def noise(
-    shape: tuple[int, int],
+    shape: tuple[int, ...],
     type: NoiseType = "opensimplex2",
     frequency: float = 0.01,
     seed: int = 0,
@@ -408,24 +499,24 @@ def noise(
     cellular_return: str = "f1",
     cellular_metric: str = "euclidean",
     jitter: float = 1.0,
-    offset: tuple[float, float] = (0.0, 0.0),
+    offset: tuple[float, ...] | None = None,
     to_device: bool = False,
     device: Device | None = None,
 ):
-    """Render a :class:`Noise` description as an ``H x W`` float32 image.
+    """Render a :class:`Noise` description as an ``H x W`` image or ``D x H x W`` volume.
 
     Parameters
     ----------
     shape
-        ``(height, width)``.
+        ``(height, width)`` or ``(depth, height, width)``.
     type, frequency, seed, fractal, octaves, lacunarity, gain, weighted_strength,
     ping_pong_strength, warp, warp_type, warp_amp, warp_frequency, warp_octaves, tileable,
     cellular_return, cellular_metric, jitter
         The fields of :class:`Noise`.
     offset
-        ``(x, y)`` coordinate of the top-left corner.
+        ``(x, y)`` (or ``(x, y, z)``) coordinate of the first sample's corner (default 0).
     to_device
-        Return a :class:`DeviceImage` instead of numpy.
+        Return a :class:`DeviceImage` instead of numpy (a volume as ``(D * H, W)``).
     device
         OpenCL device (the default device when omitted).
 
@@ -438,6 +529,7 @@ def noise(
     --------
     >>> img = noise((256, 256), type="opensimplex2", fractal="ridged", octaves=5,
     ...             warp="progressive", warp_amp=20, seed=3)
+    >>> vol = noise((64, 64, 64), type="opensimplex2s", fractal="fbm", frequency=0.05)
     """
     desc = Noise(type=type, frequency=frequency, seed=seed, fractal=fractal, octaves=octaves,
                  lacunarity=lacunarity, gain=gain, weighted_strength=weighted_strength,

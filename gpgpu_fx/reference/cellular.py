@@ -160,13 +160,14 @@ def worst_margin(half: float, metric: str, feature: str, n: int = 121) -> float:
     return float((near_ring - fars[:, k]).min())
 
 
-def critical_jitter(metric: str, feature: str, tol: float = 2e-5) -> float:
+def critical_jitter(metric: str, feature: str, tol: float = 2e-5, n: int = 121) -> float:
     """Largest jitter (up to 1) for which the 3x3 search is exact for every point
-    placement (bisection on :func:`worst_margin`; ``f2-f1`` needs both F1 and F2)."""
+    placement (bisection on :func:`worst_margin` over an n x n sample grid; ``f2-f1`` needs
+    both F1 and F2)."""
     feats = ("f1", "f2") if feature == "f2-f1" else (feature,)
 
     def ok(j: float) -> bool:
-        return all(worst_margin(j / 2, metric, f) >= -1e-12 for f in feats)
+        return all(worst_margin(j / 2, metric, f, n) >= -1e-12 for f in feats)
 
     if ok(1.0):
         return 1.0

@@ -19,8 +19,8 @@ from functools import lru_cache
 import numpy as np
 
 from .._noise_tables import (DIR_MASK, DOWN_BIT, GRAD2, PERIOD, PERLIN_PERM, SCALE_MAX,  # noqa: F401
-                             SCALE_SHIFT, hash32, octave_shift, octaves_plan, permutation,
-                             static_table, table_fields)
+                             SCALE_SHIFT, grid_argmax, hash32, octave_shift, octaves_plan,
+                             permutation, static_table, table_fields)
 
 
 # -- Perlin's improved noise (2002), in his operation order --------------------------------
@@ -84,16 +84,9 @@ def _bound_at(x, y):
 def noise2_argmax() -> tuple[float, float, float]:
     """(x, y, value): where in the unit cell the un-normalised 2D noise (full-scale
     gradients) reaches its largest possible value, and that value (~1.51117; the cell
-    centre gives only 1.5). Dense grid, then Nelder-Mead from the best grid point."""
-    from scipy.optimize import minimize
-
-    g = np.linspace(0.0, 1.0, 401)
-    gx, gy = np.meshgrid(g, g)
-    b = _bound_at(gx, gy)
-    j, i = np.unravel_index(np.argmax(b), b.shape)
-    res = minimize(lambda p: -_bound_at(p[0], p[1]), [gx[j, i], gy[j, i]], method="Nelder-Mead",
-                   options={"xatol": 1e-12, "fatol": 1e-15})
-    return float(res.x[0]), float(res.x[1]), float(-res.fun)
+    centre gives only 1.5). Dense grid, then grids zoomed on the best point."""
+    (x, y), v = grid_argmax(_bound_at, 401)
+    return float(x), float(y), v
 
 
 def noise2_bound() -> float:

@@ -1,16 +1,21 @@
 """numpy reference for :mod:`gpgpu_fx.effects.procedural`: lattice noises, fractals and
-domain warp, in float64, written for clarity.
+domain warp in 2D and 3D, in float64, written for clarity.
 
 * value noise: hashed values in [-1, 1) at the integer lattice, blended with the cubic
-  Hermite step 3t^2 - 2t^3;
-* cubic value noise: the 4 x 4 nearest values through the cubic
-  ``t^3 p + t^2 ((a - b) - p) + t (c - a) + b``, ``p = (d - c) - (a - b)`` per axis, / 9/4;
+  Hermite step 3t^2 - 2t^3 per axis;
+* cubic value noise: the 4 x 4 (x 4) nearest values through the cubic
+  ``t^3 p + t^2 ((a - b) - p) + t (c - a) + b``, ``p = (d - c) - (a - b)`` per axis, divided
+  by (3/2)^dims;
 * gradient ("perlin") noise: unit gradients at the lattice, quintic fade
   6t^5 - 15t^4 + 10t^3 (Perlin 2002);
-* OpenSimplex2 / OpenSimplex2S (K.jpg): the triangular lattice reached by the skew
-  F2 = (sqrt 3 - 1)/2, each vertex contributing (r^2 - |d|^2)^4 (g . d), r^2 = 1/2 or 2/3.
-  This reference sums every vertex of the 4 x 4 neighbourhood; the kernel evaluates only
-  the 3 (OpenSimplex2) or 4 (OpenSimplex2S) that can reach the point.
+* OpenSimplex2 / OpenSimplex2S (K.jpg), each vertex contributing (r^2 - |d|^2)^4 (g . d).
+  2D: the triangular lattice reached by the skew F2 = (sqrt 3 - 1)/2, r^2 = 1/2 or 2/3;
+  this reference sums every vertex of the 4 x 4 neighbourhood, the kernel only the 3 or 4
+  that can reach the point. 3D: the body-centred cubic lattice (integer points and cell
+  centres, the latter hashed with seed mix ^ BCC_FLIP) in the frame rotated by
+  p -> (2/3)(x + y + z)(1, 1, 1) - p, r^2 = 1/2 or 3/4; this reference sums all 16 corners
+  of the point's cell on both grids (a grid point outside the cell is more than 1 > r away
+  on some axis), the kernel only the 4 or 10 that can reach the point.
 
 Every type is divided by its bound (``gpgpu_fx._noise_tables.lattice_bounds``), so its
 range is [-1, 1]. Fractals and warps follow FastNoise Lite's documented semantics:
@@ -21,19 +26,21 @@ range is [-1, 1]. Fractals and warps follow FastNoise Lite's documented semantic
   with pp = triangle wave of (n + 1) * ping_pong_strength;
 * weighted strength w: after each octave amp *= lerp(1, s, w) with s = min(n + 1, 2) / 2
   (fbm), 1 - |n| (ridged), pp (pingpong): loud octaves damp the next ones;
-* domain warp: p += warp_amp * bounding * gain**k * (n_x(p_k), n_y(p_k)) per warp octave k,
-  at frequency warp_frequency * lacunarity**k with seed + k; ``progressive`` samples each
-  octave at the point warped so far, ``independent`` always at the original point,
-  ``single`` is one octave at full amplitude.
+* domain warp: p += warp_amp * bounding * gain**k * (n_x(p_k), n_y(p_k)[, n_z(p_k)]) per
+  warp octave k, at frequency warp_frequency * lacunarity**k with seed + k; ``progressive``
+  samples each octave at the point warped so far, ``independent`` always at the original
+  point, ``single`` is one octave at full amplitude.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .._noise_tables import (LATTICE_TYPES, OS2_R2, OS2S_R2, SKEW_F2, SKEW_G2, WARP_MIX_X,
-                             WARP_MIX_Y, fractal_bounding, gradients2, lattice_bounds,
-                             lattice_hash, lattice_plan, seed_mix)
+from .._noise_tables import (BCC_FLIP, BCC_ROT, LATTICE_TYPES, OS2_R2, OS2_R2_3D, OS2S_R2,
+                             OS2S_R2_3D, SKEW_F2, SKEW_G2, WARP_MIX_X, WARP_MIX_Y, WARP_MIX_Z,
+                             fractal_bounding, gradients2, gradients3,
+                             lattice_bounds, lattice_hash, lattice_hash3, lattice_plan,
+                             seed_mix)
 
 
 def _wrap(a, period: int):
@@ -44,10 +51,15 @@ def _value(h):
     return h.astype(np.uint32).view(np.int32).astype(np.float64) / 2.0**31
 
 
-def _grad(h, dx, dy):
-    g = gradients2().astype(np.float64)
-    k = (h >> np.uint32(26)).astype(np.int64)
-    return g[k, 0] * dx + g[k, 1] * dy
+def _grad(h, *d):
+    """g(h) . d for the 2D or 3D gradient table (by the number of offsets)."""
+    if len(d) == 2:
+        g = gradients2().astype(np.float64)
+        k = (h >> np.uint32(26)).astype(np.int64)
+    else:
+        g = gradients3()
+        k = (h >> np.uint32(28)).astype(np.int64)
+    return sum(g[k, a] * d[a] for a in range(len(d)))
 
 
 def _hermite(t):
@@ -67,44 +79,65 @@ def _cubic(a, b, c, d, t):
     return t * t * t * p + t * t * ((a - b) - p) + t * (c - a) + b
 
 
-def value(sm, x, y, period=(0, 0)):
-    X, Y = np.floor(x), np.floor(y)
-    tx, ty = _hermite(x - X), _hermite(y - Y)
-    X, Y = X.astype(np.int64), Y.astype(np.int64)
-
-    def v(i, j):
-        return _value(lattice_hash(sm, _wrap(X + i, period[0]), _wrap(Y + j, period[1])))
-
-    return _lerp(_lerp(v(0, 0), v(1, 0), tx), _lerp(v(0, 1), v(1, 1), tx), ty)
+def _cell(p):
+    """Integer cell corners and fractions of coordinate arrays."""
+    base = [np.floor(c) for c in p]
+    return [b.astype(np.int64) for b in base], [c - b for c, b in zip(p, base)]
 
 
-def value_cubic(sm, x, y, period=(0, 0)):
-    X, Y = np.floor(x), np.floor(y)
-    tx, ty = x - X, y - Y
-    X, Y = X.astype(np.int64), Y.astype(np.int64)
-    rows = []
-    for j in (-1, 0, 1, 2):
-        vals = [_value(lattice_hash(sm, _wrap(X + i, period[0]), _wrap(Y + j, period[1])))
-                for i in (-1, 0, 1, 2)]
-        rows.append(_cubic(*vals, tx))
-    return _cubic(*rows, ty) / lattice_bounds()["value_cubic"]
+def _bound(name: str, dims: int) -> float:
+    return lattice_bounds(dims)[name]
 
 
-def perlin(sm, x, y, period=(0, 0)):
-    X, Y = np.floor(x), np.floor(y)
-    fx, fy = x - X, y - Y
-    X, Y = X.astype(np.int64), Y.astype(np.int64)
-
-    def c(i, j):
-        h = lattice_hash(sm, _wrap(X + i, period[0]), _wrap(Y + j, period[1]))
-        return _grad(h, fx - i, fy - j)
-
-    u, v = _quintic(fx), _quintic(fy)
-    n = _lerp(_lerp(c(0, 0), c(1, 0), u), _lerp(c(0, 1), c(1, 1), u), v)
-    return n / lattice_bounds()["perlin"]
+def _hash(sm, *idx):
+    """The 2D or 3D lattice hash (by the number of indices)."""
+    return lattice_hash(sm, *idx) if len(idx) == 2 else lattice_hash3(sm, *idx)
 
 
-def _simplex(sm, x, y, r2: float, bound: float):
+def value(sm, *p, period=None):
+    """Value noise at coordinates ``p`` (2 or 3 arrays), lattice periods ``period``."""
+    period = period or (0,) * len(p)
+    base, frac = _cell(p)
+    t = [_hermite(f) for f in frac]
+    tot = 0.0
+    for c in np.ndindex(*([2] * len(p))):
+        w = np.prod([ti if ci else 1 - ti for ti, ci in zip(t, c)], axis=0)
+        idx = [_wrap(b + ci, per) for b, ci, per in zip(base, c, period)]
+        tot = tot + w * _value(_hash(sm, *idx))
+    return tot
+
+
+def value_cubic(sm, *p, period=None):
+    period = period or (0,) * len(p)
+    base, frac = _cell(p)
+
+    def rec(axes_left, fixed):  # the cubic along axis axes_left - 1, inner axes first
+        vals = []
+        for o in (-1, 0, 1, 2):
+            idx = (o,) + fixed
+            if axes_left == 1:
+                ix = [_wrap(b + i, per) for b, i, per in zip(base, idx, period)]
+                vals.append(_value(_hash(sm, *ix)))
+            else:
+                vals.append(rec(axes_left - 1, idx))
+        return _cubic(*vals, frac[axes_left - 1])
+
+    return rec(len(p), ()) / _bound("value_cubic", len(p))
+
+
+def perlin(sm, *p, period=None):
+    period = period or (0,) * len(p)
+    base, frac = _cell(p)
+    u = [_quintic(f) for f in frac]
+    tot = 0.0
+    for c in np.ndindex(*([2] * len(p))):
+        w = np.prod([ui if ci else 1 - ui for ui, ci in zip(u, c)], axis=0)
+        idx = [_wrap(b + ci, per) for b, ci, per in zip(base, c, period)]
+        tot = tot + w * _grad(_hash(sm, *idx), *[f - ci for f, ci in zip(frac, c)])
+    return tot / _bound("perlin", len(p))
+
+
+def _simplex2(sm, x, y, r2: float, bound: float):
     s = (x + y) * SKEW_F2
     xs, ys = x + s, y + s
     I, J = np.floor(xs), np.floor(ys)
@@ -122,12 +155,36 @@ def _simplex(sm, x, y, r2: float, bound: float):
     return tot / bound
 
 
-def opensimplex2(sm, x, y, period=(0, 0)):
-    return _simplex(sm, x, y, OS2_R2, lattice_bounds()["opensimplex2"])
+def bcc_rotate(x, y, z):
+    """The 3D simplex types' frame: p -> (2/3)(x + y + z)(1, 1, 1) - p (its own inverse)."""
+    r = (x + y + z) * BCC_ROT
+    return r - x, r - y, r - z
 
 
-def opensimplex2s(sm, x, y, period=(0, 0)):
-    return _simplex(sm, x, y, OS2S_R2, lattice_bounds()["opensimplex2s"])
+def _simplex3(sm, x, y, z, r2: float, bound: float):
+    p = bcc_rotate(x, y, z)
+    tot = 0.0
+    # grid A: integer points; grid B: cell centres, index i at i + 1/2
+    for shift, mix in ((0.0, np.uint32(sm)), (0.5, np.uint32(sm) ^ np.uint32(BCC_FLIP))):
+        base, frac = _cell([c - shift for c in p])
+        for c in np.ndindex(2, 2, 2):
+            d = [f - ci for f, ci in zip(frac, c)]
+            a = np.maximum(r2 - sum(di * di for di in d), 0.0)
+            h = _hash(mix, *[b + ci for b, ci in zip(base, c)])
+            tot = tot + a ** 4 * _grad(h, *d)
+    return tot / bound
+
+
+def opensimplex2(sm, *p, period=None):
+    if len(p) == 2:
+        return _simplex2(sm, *p, OS2_R2, _bound("opensimplex2", 2))
+    return _simplex3(sm, *p, OS2_R2_3D, _bound("opensimplex2", 3))
+
+
+def opensimplex2s(sm, *p, period=None):
+    if len(p) == 2:
+        return _simplex2(sm, *p, OS2S_R2, _bound("opensimplex2s", 2))
+    return _simplex3(sm, *p, OS2S_R2_3D, _bound("opensimplex2s", 3))
 
 
 NOISES = {"value": value, "value_cubic": value_cubic, "perlin": perlin,
@@ -168,50 +225,67 @@ def fractal_combine(octave_noise, octaves: int, fractal: str, gain: float = 0.5,
     return total
 
 
-def fractal_sum(noise: str, x, y, plan, seed: int, fractal: str = "none",
+def _split(row):
+    k = len(row) // 2
+    return row[:k], row[k:]
+
+
+def fractal_sum(noise: str, p, plan, seed: int, fractal: str = "none",
                 gain: float = 0.5, weighted_strength: float = 0.0,
                 ping_pong_strength: float = 2.0):
-    """Fractal sum of ``noise`` at coordinates (x, y) (coordinate units) over the octaves of
-    ``plan`` (``lattice_plan`` rows)."""
+    """Fractal sum of ``noise`` at coordinates ``p`` ((x, y) or (x, y, z) arrays, coordinate
+    units) over the octaves of ``plan`` (``lattice_plan`` rows)."""
     fn = NOISES[noise]
-    x = np.asarray(x, np.float64)
-    y = np.asarray(y, np.float64)
+    p = [np.asarray(c, np.float64) for c in p]
 
     def octave(o):
-        fx, fy, px, py = plan[o]
-        return fn(seed_mix(seed + o), x * np.float32(fx), y * np.float32(fy), (px, py))
+        freq, per = _split(plan[o])
+        return fn(seed_mix(seed + o), *[c * np.float32(f) for c, f in zip(p, freq)], period=per)
 
     return fractal_combine(octave, len(plan), fractal, gain, weighted_strength,
                            ping_pong_strength)
 
 
-def warp_coords(mode: str, noise: str, x, y, plan, seed: int, amp: float, gain: float = 0.5):
-    """Domain-warped coordinates (float64) of (x, y) (module notes)."""
+def warp_coords(mode: str, noise: str, p, plan, seed: int, amp: float, gain: float = 0.5):
+    """Domain-warped coordinates (float64 arrays) of ``p`` ((x, y) or (x, y, z))."""
     fn = NOISES[noise]
-    x0 = np.asarray(x, np.float64)
-    y0 = np.asarray(y, np.float64)
-    wx, wy = x0.copy(), y0.copy()
+    p0 = [np.asarray(c, np.float64) for c in p]
+    w = [c.copy() for c in p0]
     a = amp * (1.0 if mode == "single" else fractal_bounding(len(plan), gain))
-    for k, (fx, fy, px, py) in enumerate(plan):
-        sx, sy = (wx, wy) if mode == "progressive" else (x0, y0)
+    mixes = (WARP_MIX_X, WARP_MIX_Y, WARP_MIX_Z)[:len(p0)]
+    for k, row in enumerate(plan):
+        freq, per = _split(row)
+        src = w if mode == "progressive" else p0
         sm = int(seed_mix(seed + k))
-        lx, ly = sx * np.float32(fx), sy * np.float32(fy)
-        dx = fn(np.uint32(sm ^ WARP_MIX_X), lx, ly, (px, py))
-        dy = fn(np.uint32(sm ^ WARP_MIX_Y), lx, ly, (px, py))
-        wx, wy = wx + a * dx, wy + a * dy
+        lat = [c * np.float32(f) for c, f in zip(src, freq)]
+        disp = [fn(np.uint32(sm ^ m), *lat, period=per) for m in mixes]
+        w = [c + a * d for c, d in zip(w, disp)]
         a *= gain
         if mode == "single":
             break
-    return wx, wy
+    return w
+
+
+def sample_grid(shape, offset=None):
+    """Coordinates of the sample centres of an ``(H, W)`` image or ``(D, H, W)`` volume
+    (float32, as the kernel computes them): x of column i is i + 0.5 + offset_x; returns
+    broadcastable (x, y[, z])."""
+    dims = len(shape)
+    offset = tuple(offset) if offset is not None else (0.0,) * dims
+    sizes = tuple(shape)[::-1]
+    axes = [np.arange(m, dtype=np.float32) + np.float32(0.5) + np.float32(o)
+            for m, o in zip(sizes, offset)]
+    out = []
+    for a, ax in enumerate(axes):  # axis a of (x, y, z) is array axis dims - 1 - a
+        sh = [1] * dims
+        sh[dims - 1 - a] = -1
+        out.append(ax.reshape(sh))
+    return np.broadcast_arrays(*out)
 
 
 def pixel_grid(shape, offset=(0.0, 0.0)):
-    """Coordinates of the pixel centres (float32, as the kernel computes them): x of
-    column i is i + 0.5 + offset_x."""
-    h, w = shape
-    xs = np.arange(w, dtype=np.float32) + np.float32(0.5) + np.float32(offset[0])
-    ys = np.arange(h, dtype=np.float32) + np.float32(0.5) + np.float32(offset[1])
-    return np.broadcast_arrays(xs[None, :], ys[:, None])
+    """:func:`sample_grid` of an image."""
+    return sample_grid(shape, offset)
 
 
 def image(shape, *, type: str = "opensimplex2", frequency: float = 0.01, seed: int = 0,
@@ -219,16 +293,16 @@ def image(shape, *, type: str = "opensimplex2", frequency: float = 0.01, seed: i
           weighted_strength: float = 0.0, ping_pong_strength: float = 2.0,
           warp: str = "none", warp_type: str = "opensimplex2", warp_amp: float = 30.0,
           warp_frequency: float | None = None, warp_octaves: int = 3,
-          tileable: bool = False, offset=(0.0, 0.0)) -> np.ndarray:
-    """The image :func:`gpgpu_fx.noise` renders with the same settings, float64."""
-    x, y = pixel_grid(shape, offset)
-    x, y = x.astype(np.float64), y.astype(np.float64)
+          tileable: bool = False, offset=None) -> np.ndarray:
+    """The image (2D shape) or volume (3D shape) :func:`gpgpu_fx.noise` renders with the
+    same settings, float64."""
+    p = [c.astype(np.float64) for c in sample_grid(shape, offset)]
     n_oct = octaves if fractal != "none" else 1
     plan = lattice_plan(shape, frequency, n_oct, lacunarity, tileable)
     if warp != "none":
         wf = frequency if warp_frequency is None else warp_frequency
         w_oct = 1 if warp == "single" else warp_octaves
         wplan = lattice_plan(shape, wf, w_oct, lacunarity, tileable)
-        x, y = warp_coords(warp, warp_type, x, y, wplan, seed, warp_amp, gain)
-    return fractal_sum(type, x, y, plan, seed, fractal, gain, weighted_strength,
+        p = warp_coords(warp, warp_type, p, wplan, seed, warp_amp, gain)
+    return fractal_sum(type, p, plan, seed, fractal, gain, weighted_strength,
                        ping_pong_strength)
