@@ -43,8 +43,8 @@ def side_by_side(*imgs: np.ndarray, gap: int = 4) -> np.ndarray:
 
 def noise_figures(out: Path) -> None:
     """docs/images/noise_gallery.png: each lattice type, each fractal and a warped texture
-    (top of each pair: gpgpu_fx.noise; below: FastNoise Lite with the same settings), and
-    the cellular return types."""
+    (top of each pair: gpgpu_fx.noise; below: FastNoise Lite with the same settings);
+    noise3d_gallery.png: the same for slices of 3D noise; and the cellular return types."""
     import pyfastnoiselite.pyfastnoiselite as fnl
 
     from gpgpu_fx.bench.noise import FNL_TYPES, _fnl_settings, _fnl_warped
@@ -67,6 +67,23 @@ def noise_figures(out: Path) -> None:
         theirs.append(to8(gen().reshape(size, size)))
     top, bottom = side_by_side(*ours, gap=3), side_by_side(*theirs, gap=3)
     gpgpu_fx.write_image(out / "noise_gallery.png", np.concatenate(
+        [top, np.full((3,) + top.shape[1:], 255, np.uint8), bottom], axis=0))
+    # 3D: the z = 40 slice of each type's volume, its fBm and a warped fBm, beside FastNoise
+    # Lite's 3D noise (rotation None: its default OpenSimplex2 orientation, ours too)
+    z = 40.0
+    peer3 = _fnl.Peer(np.concatenate([coords, np.full((1, size * size), z, np.float32)]), 1)
+    descs3 = [gpgpu_fx.Noise(type=t, frequency=0.03) for t in FNL_TYPES]
+    descs3 += [gpgpu_fx.Noise(type="opensimplex2s", frequency=0.02, fractal="fbm", octaves=5),
+               gpgpu_fx.Noise(type="perlin", frequency=0.02, fractal="ridged", octaves=5),
+               warped]
+    ours, theirs = [], []
+    for d in descs3:
+        ours.append(to8(d.image((1, size, size), offset=(0.0, 0.0, z - 0.5))[0]))
+        gen = _fnl_warped(peer3, d) if d.warp != "none" else peer3.generator(
+            {**_fnl_settings(d), "rotation_type_3d": "RotationType3D_None"})
+        theirs.append(to8(gen().reshape(size, size)))
+    top, bottom = side_by_side(*ours, gap=3), side_by_side(*theirs, gap=3)
+    gpgpu_fx.write_image(out / "noise3d_gallery.png", np.concatenate(
         [top, np.full((3,) + top.shape[1:], 255, np.uint8), bottom], axis=0))
     cells = [(gpgpu_fx.cellular((size, size), 6, f) * 255 + 0.5).astype(np.uint8)
              for f in ("f1", "f2-f1", "f1+f2", "f1*f2", "f1/f2", "cell")]

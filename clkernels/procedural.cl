@@ -48,6 +48,15 @@ GFX_INLINE float cubicf(float a, float b, float c, float d, float t) {
     return t * t * t * p + t * t * ((a - b) - p) + t * (c - a) + b;
 }
 
+// Cubic value noise: the four wrapped x indices around the point's cell (X - 1 .. X + 2),
+// and the cubic along x of the values hashed by HASH(x index) at fraction t.
+#define CUBIC_XS                                                                            \
+    int Xs0 = WRAP(X - 1, P.x, iP.x), Xs1 = WRAP(X, P.x, iP.x);                             \
+    int Xs2 = WRAP(X + 1, P.x, iP.x), Xs3 = WRAP(X + 2, P.x, iP.x);
+#define CUBIC_ALONG_X(HASH, t)                                                              \
+    cubicf(lat_value(HASH(Xs0)), lat_value(HASH(Xs1)), lat_value(HASH(Xs2)),                \
+           lat_value(HASH(Xs3)), t)
+
 GFX_INLINE float quintic(float t) {
     return t * t * t * gfx_fmaf(t, gfx_fmaf(t, 6.0f, -15.0f), 10.0f);
 }
@@ -84,14 +93,14 @@ GFX_INLINE float noise_cubic(NOISE_ARGS) {
     float fx = gfx_floorf(x), fy = gfx_floorf(y);
     int X = (int)fx, Y = (int)fy;
     float tx = x - fx, ty = y - fy;
-    int Xs0 = WRAP(X - 1, P.x, iP.x), Xs1 = WRAP(X, P.x, iP.x);
-    int Xs2 = WRAP(X + 1, P.x, iP.x), Xs3 = WRAP(X + 2, P.x, iP.x);
+    CUBIC_XS
     float r[4];
 #pragma unroll
     for (int j = 0; j < 4; j++) {
         int Yj = WRAP(Y - 1 + j, P.y, iP.y);
-        r[j] = cubicf(lat_value(lat_hash(sm, Xs0, Yj)), lat_value(lat_hash(sm, Xs1, Yj)),
-                      lat_value(lat_hash(sm, Xs2, Yj)), lat_value(lat_hash(sm, Xs3, Yj)), tx);
+#define H2(i) lat_hash(sm, i, Yj)
+        r[j] = CUBIC_ALONG_X(H2, tx);
+#undef H2
     }
     return cubicf(r[0], r[1], r[2], r[3], ty) * INV_BOUND_CUBIC;
 }
@@ -165,15 +174,6 @@ GFX_INLINE float noise_os2s(NOISE_ARGS) {
     return n * INV_BOUND_OS2S;
 }
 
-// Type dispatch on a compile-time constant: the switch folds away once inlined.
-GFX_INLINE float noise_of(const int type, NOISE_ARGS) {
-    if (type == 0) return noise_value(sm, x, y, z, g, P, iP);
-    if (type == 1) return noise_cubic(sm, x, y, z, g, P, iP);
-    if (type == 2) return noise_perlin(sm, x, y, z, g, P, iP);
-    if (type == 3) return noise_os2(sm, x, y, z, g, P, iP);
-    return noise_os2s(sm, x, y, z, g, P, iP);
-}
-
 #else
 // -- 3D -------------------------------------------------------------------------------------
 // 3D lattice hash: the xor of the primed indices times an odd constant, folded (FastNoise
@@ -219,8 +219,7 @@ GFX_INLINE float noise_value(NOISE_ARGS) {
 
 GFX_INLINE float noise_cubic(NOISE_ARGS) {
     CELL3
-    int Xs0 = WRAP(X - 1, P.x, iP.x), Xs1 = WRAP(X, P.x, iP.x);
-    int Xs2 = WRAP(X + 1, P.x, iP.x), Xs3 = WRAP(X + 2, P.x, iP.x);
+    CUBIC_XS
     float rz[4];
 #pragma unroll
     for (int k = 0; k < 4; k++) {
@@ -229,7 +228,9 @@ GFX_INLINE float noise_cubic(NOISE_ARGS) {
 #pragma unroll
         for (int j = 0; j < 4; j++) {
             int Yj = WRAP(Y - 1 + j, P.y, iP.y);
-            ry[j] = cubicf(V3(Xs0, Yj, Zk), V3(Xs1, Yj, Zk), V3(Xs2, Yj, Zk), V3(Xs3, Yj, Zk), fx);
+#define H3(i) lat_hash3(sm, i, Yj, Zk)
+            ry[j] = CUBIC_ALONG_X(H3, fx);
+#undef H3
         }
         rz[k] = cubicf(ry[0], ry[1], ry[2], ry[3], fy);
     }
@@ -298,12 +299,19 @@ GFX_INLINE float noise_os2(NOISE_ARGS) {
     return n * INV_BOUND_OS2;
 }
 
+// The corner across two axes that one grid may add to OpenSimplex2S: index, offset and
+// squared distance.
+typedef struct {
+    int I, J, K;
+    float dx, dy, dz, d2;
+} corner3;
+
 // OpenSimplex2S on one cubic grid, the point at fraction (fx, fy, fz) of cell (I, J, K):
-// the nearest corner c, the three corners next to it, and the corner across the two axes
-// farthest from c (of the three across two axes, only that one can be within r^2 = 3/4;
-// the far corner never is).
+// the nearest corner c and the three corners next to it; *far gets the corner across the
+// two axes farthest from c (of the three corners across two axes only that one can be
+// within r^2 = 3/4, and the corner across all three never is).
 GFX_INLINE float os2s_grid(__constant const float* g, uint sm, int I, int J, int K, float fx,
-                           float fy, float fz) {
+                           float fy, float fz, corner3* far) {
     int cx = fx >= 0.5f, cy = fy >= 0.5f, cz = fz >= 0.5f;
     float dx = fx - (float)cx, dy = fy - (float)cy, dz = fz - (float)cz;
     // flipping an axis moves the corner by -+1: index +-1, offset -+1
@@ -318,8 +326,13 @@ GFX_INLINE float os2s_grid(__constant const float* g, uint sm, int I, int J, int
     int ky = !kx && ay <= az;
     int kz = !kx && !ky;
     int mx = kx ? 0 : ex, my = ky ? 0 : ey, mz = kz ? 0 : ez;
-    n += bcc_vertex(g, sm, Ic + mx, Jc + my, Kc + mz, dx - (float)mx, dy - (float)my,
-                    dz - (float)mz, OS2S_R2);
+    far->I = Ic + mx;
+    far->J = Jc + my;
+    far->K = Kc + mz;
+    far->dx = dx - (float)mx;
+    far->dy = dy - (float)my;
+    far->dz = dz - (float)mz;
+    far->d2 = far->dx * far->dx + far->dy * far->dy + far->dz * far->dz;
     return n;
 }
 
@@ -327,12 +340,23 @@ GFX_INLINE float noise_os2s(NOISE_ARGS) {
     BCC_SETUP
     // grid B's cell: the one whose corner is the centre of A's cell at or below the point
     int hx = fx >= 0.5f, hy = fy >= 0.5f, hz = fz >= 0.5f;
-    float n = os2s_grid(g, sm, X, Y, Z, fx, fy, fz);
-    n += os2s_grid(g, sm ^ BCC_FLIP, X - 1 + hx, Y - 1 + hy, Z - 1 + hz,
-                   fx + 0.5f - (float)hx, fy + 0.5f - (float)hy, fz + 0.5f - (float)hz);
+    uint smb = sm ^ BCC_FLIP;
+    corner3 fa, fb;
+    float n = os2s_grid(g, sm, X, Y, Z, fx, fy, fz, &fa);
+    n += os2s_grid(g, smb, X - 1 + hx, Y - 1 + hy, Z - 1 + hz, fx + 0.5f - (float)hx,
+                   fy + 0.5f - (float)hy, fz + 0.5f - (float)hz, &fb);
+    // the two grids' far corners are never both within the radius (their squared
+    // distances sum to at least 13/8 > 2 r^2): the nearer one is all there is to add
+    int a = fa.d2 <= fb.d2;
+    n += bcc_vertex(g, a ? sm : smb, a ? fa.I : fb.I, a ? fa.J : fb.J, a ? fa.K : fb.K,
+                    a ? fa.dx : fb.dx, a ? fa.dy : fb.dy, a ? fa.dz : fb.dz, OS2S_R2);
     return n * INV_BOUND_OS2S;
 }
 
+#endif
+
+// Type dispatch on a compile-time constant (the 2D or 3D set of functions): the switch
+// folds away once inlined.
 GFX_INLINE float noise_of(const int type, NOISE_ARGS) {
     if (type == 0) return noise_value(sm, x, y, z, g, P, iP);
     if (type == 1) return noise_cubic(sm, x, y, z, g, P, iP);
@@ -340,7 +364,6 @@ GFX_INLINE float noise_of(const int type, NOISE_ARGS) {
     if (type == 3) return noise_os2(sm, x, y, z, g, P, iP);
     return noise_os2s(sm, x, y, z, g, P, iP);
 }
-#endif
 
 // Triangle wave of period 2 (FastNoise Lite's ping-pong).
 GFX_INLINE float ping_pong(float t) {

@@ -26,7 +26,8 @@ def _settings(mod, gen, settings: dict[str, Any]) -> None:
             enum = {"noise_type": mod.NoiseType, "fractal_type": mod.FractalType,
                     "cellular_distance_function": mod.CellularDistanceFunction,
                     "cellular_return_type": mod.CellularReturnType,
-                    "domain_warp_type": mod.DomainWarpType}[key]
+                    "domain_warp_type": mod.DomainWarpType,
+                    "rotation_type_3d": mod.RotationType3D}[key]
             value = getattr(enum, value)
         setattr(gen, key, value)
 
@@ -41,18 +42,19 @@ def make(settings: dict[str, Any]):
 
 
 def _work(task) -> None:
-    cname, oname, n, a, b, settings = task
+    cname, oname, dims, n, a, b, settings = task
     shms = _WORKER.setdefault("shm", {})
     for name in (cname, oname):
         if name not in shms:
             shms[name] = shared_memory.SharedMemory(name=name)
-    coords = np.ndarray((2, n), np.float32, buffer=shms[cname].buf)
+    coords = np.ndarray((dims, n), np.float32, buffer=shms[cname].buf)
     out = np.ndarray((n,), np.float32, buffer=shms[oname].buf)
     out[a:b] = make(settings).gen_from_coords(coords[:, a:b])
 
 
 class Peer:
-    """FastNoise Lite over fixed 2D coordinates, on ``procs`` processes (1: this one)."""
+    """FastNoise Lite over fixed 2D or 3D coordinates (``dims x n``), on ``procs``
+    processes (1: this one)."""
 
     def __init__(self, coords: np.ndarray, procs: int = 1):
         self.coords = np.ascontiguousarray(coords, np.float32)
@@ -69,8 +71,8 @@ class Peer:
 
     def _tasks(self, settings):
         cuts = np.linspace(0, self.n, self.procs + 1).astype(int)
-        return [(self._cshm.name, self._oshm.name, self.n, int(a), int(b), settings)
-                for a, b in zip(cuts[:-1], cuts[1:])]
+        return [(self._cshm.name, self._oshm.name, self.coords.shape[0], self.n, int(a), int(b),
+                 settings) for a, b in zip(cuts[:-1], cuts[1:])]
 
     def generator(self, settings: dict[str, Any]):
         """A callable that renders ``settings`` over the coordinates (numpy float32 out)."""

@@ -9,11 +9,15 @@
 * ``improved_noise`` at arbitrary points, double and float32, against FastNoise Lite's 3D
   Perlin at the same points.
 * Procedural noise (:class:`gpgpu_fx.Noise`): every lattice type, alone and under each
-  fractal (3 octaves), and domain-warped fBm, against FastNoise Lite's same type and
-  fractal on the same pixels, in turn; FastNoise Lite on one thread and split over one
-  worker process per core (its best is the baseline); error against the numpy reference
-  on a crop. pyfastnoiselite exposes no domain warp, so its warped fBm is composed from
-  its noise calls (displacement x and y per warp octave, then the fBm).
+  fractal (3 octaves), and domain-warped fBm, on a 4K image and on a 128 x 256 x 256
+  volume (8.4 M voxels), against FastNoise Lite's same type and fractal (2D, or 3D with
+  rotation None: its default OpenSimplex2 orientation, ours too) on the same samples, in
+  turn; FastNoise Lite on one thread and split over one worker process per core (its best
+  is the baseline); error against the numpy reference on a crop. pyfastnoiselite exposes
+  no domain warp, so its warped fBm is composed from its noise calls (one displacement
+  per axis and warp octave, then the fBm).
+* 3D simplex continuity: steps across the planes where OpenSimplex2's vertex choice
+  changes over steps at random points, ours and FastNoise Lite's.
 * Failure curve: float32 error against coordinate magnitude, with plain float32
   coordinates, coordinates wrapped by 256 then rounded to float32, and the host split into
   lattice cell + fraction that ``precision="float"`` uses.
@@ -208,6 +212,8 @@ FNL_TYPES = {"value": "Value", "value_cubic": "ValueCubic", "perlin": "Perlin",
              "opensimplex2": "OpenSimplex2", "opensimplex2s": "OpenSimplex2S"}
 FNL_FRACTALS = {"none": "None", "fbm": "FBm", "ridged": "Ridged", "pingpong": "PingPong"}
 PROC_ERR = "max |err| vs numpy reference"
+# the 3D rows' volume: 8.4 M voxels, about a 4K frame's 8.3 M pixels
+VOLUME = (128, 256, 256)
 
 
 def _fnl_settings(desc: Noise) -> dict:
@@ -216,64 +222,82 @@ def _fnl_settings(desc: Noise) -> dict:
             "fractal_octaves": desc.octaves, "seed": desc.seed}
 
 
+# FastNoise Lite's 3D rotation for the comparison: None, under which it turns OpenSimplex2/2S
+# by its default half turn about (1, 1, 1), the orientation our 3D simplex types use
+FNL_ROTATION_3D = "RotationType3D_None"
+
+
 def _fnl_warped(peer, desc: Noise):
     """FastNoise Lite's progressive warp of desc, composed from gen_from_coords: per warp
-    octave two displacement calls at the current coordinates, then the fBm call."""
+    octave one displacement call per axis at the current coordinates, then the fBm call."""
+    dims = peer.coords.shape[0]
     base = {"noise_type": "NoiseType_" + FNL_TYPES[desc.warp_type]}
     amp0 = desc.warp_amp / sum(desc.gain ** k for k in range(desc.warp_octaves))
     gens = []
     for k in range(desc.warp_octaves):
         f = desc.frequency * desc.lacunarity ** k
-        gens.append((fnl_peer.make({**base, "frequency": f, "seed": desc.seed + 2 * k}),
-                     fnl_peer.make({**base, "frequency": f, "seed": desc.seed + 2 * k + 1}),
-                     amp0 * desc.gain ** k))
+        gens.append(([fnl_peer.make({**base, "frequency": f, "seed": desc.seed + dims * k + a})
+                      for a in range(dims)], amp0 * desc.gain ** k))
     final = fnl_peer.make(_fnl_settings(desc.replace(warp="none")))
 
     def run():
         c = peer.coords.copy()
-        for gx, gy, a in gens:
-            dx, dy = gx.gen_from_coords(c), gy.gen_from_coords(c)
-            c[0] += a * dx
-            c[1] += a * dy
+        for axes, a in gens:
+            disp = [g.gen_from_coords(c) for g in axes]
+            for ax, dv in enumerate(disp):
+                c[ax] += a * dv
         return final.gen_from_coords(c)
 
     return run
 
 
-def procedural_rows(ctx: BenchContext, dev, h: int, w: int) -> list[BenchRecord]:
-    """Every type under every fractal, and warped fBm, beside FastNoise Lite (module notes)."""
-    rows: list[BenchRecord] = []
-    n = h * w
-    crop = (min(h, 96), min(w, 128))
+def _cases(dims: int) -> list[Noise]:
+    """Every type alone and under each fractal (3 octaves), and warped fBm."""
     cases = [Noise(type=t, frequency=0.01) for t in FNL_TYPES]
     cases += [Noise(type=t, frequency=0.01, fractal=f, octaves=3)
               for f in ("fbm", "ridged", "pingpong") for t in FNL_TYPES]
-    warped = Noise(type="opensimplex2", frequency=0.01, fractal="fbm", octaves=3,
-                   warp="progressive", warp_type="opensimplex2", warp_amp=30.0, warp_octaves=3)
-    cases.append(warped)
+    cases.append(Noise(type="opensimplex2", frequency=0.01, fractal="fbm", octaves=3,
+                       warp="progressive", warp_type="opensimplex2", warp_amp=30.0,
+                       warp_octaves=3))
+    return cases
+
+
+def procedural_rows(ctx: BenchContext, dev, shape) -> list[BenchRecord]:
+    """Every type under every fractal, and warped fBm, on an ``(H, W)`` image or a
+    ``(D, H, W)`` volume, beside FastNoise Lite (module notes)."""
+    rows: list[BenchRecord] = []
+    dims = len(shape)
+    n = int(np.prod(shape))
+    crop = (min(shape[0], 96), min(shape[1], 128)) if dims == 2 else \
+        tuple(min(s, c) for s, c in zip(shape, (8, 24, 32)))
+    tag = "" if dims == 2 else "3D "
     peers = {}
     if fnl_peer.available():
-        ys, xs = np.mgrid[0:h, 0:w].astype(np.float32) + np.float32(0.5)
-        coords = np.stack([xs.ravel(), ys.ravel()])
+        # the sample centres in the output's row-major order, x first
+        coords = np.stack([np.broadcast_to(c, shape).ravel() for c in RP.sample_grid(shape)])
         peers = {1: fnl_peer.Peer(coords, 1)}
         if fnl_peer.cores() > 1:
             peers[fnl_peer.cores()] = fnl_peer.Peer(coords, fnl_peer.cores())
     rep = max(2, ctx.repeat // 2)
     try:
-        for d in cases:
-            name = f"{d.type} {d.fractal}" + (f" x{d.octaves}" if d.fractal != "none" else "")
+        for d in _cases(dims):
+            name = f"{tag}{d.type} {d.fractal}" + (f" x{d.octaves}" if d.fractal != "none" else "")
             if d.warp != "none":
-                name = f"warped {name} ({d.warp} x{d.warp_octaves})"
-            fns = {"dev": lambda: d.image((h, w), to_device=True, device=dev),
-                   "host:e2e": lambda: d.image((h, w), device=dev)}
+                name = f"{tag}warped {name[len(tag):]} ({d.warp} x{d.warp_octaves})"
+            settings = _fnl_settings(d)
+            if dims == 3:
+                settings["rotation_type_3d"] = FNL_ROTATION_3D
+            fns = {"dev": lambda: d.image(shape, to_device=True, device=dev),
+                   "host:e2e": lambda: d.image(shape, device=dev)}
             for p, peer in peers.items():
                 fns[f"host:fnl{p}"] = (_fnl_warped(peer, d) if d.warp != "none" and p == 1
-                                       else peer.generator(_fnl_settings(d))
+                                       else peer.generator(settings)
                                        if d.warp == "none" else None)
             fns = {k: v for k, v in fns.items() if v is not None}
             t = _interleaved(dev, fns, rep)
             err = float(np.abs(d.image(crop, device=dev) - RP.image(crop, **d.to_dict())).max())
-            extra = {"Msamples_s": _msps(n, t["dev"]), "Msamples_s_e2e": _msps(n, t["host:e2e"])}
+            extra = {"Msamples_s": _msps(n, t["dev"]), "Msamples_s_e2e": _msps(n, t["host:e2e"]),
+                     "shape": list(shape)}
             fnl = {int(k[8:]): v for k, v in t.items() if k.startswith("host:fnl")}
             if fnl:
                 best_p = min(fnl, key=fnl.get)
@@ -281,10 +305,12 @@ def procedural_rows(ctx: BenchContext, dev, h: int, w: int) -> list[BenchRecord]
                               "fnl_best_processes": best_p,
                               "x_fastnoiselite": round(fnl[best_p] / t["dev"], 2),
                               "x_fastnoiselite_e2e": round(fnl[best_p] / t["host:e2e"], 2)})
+                base_extra = {"processes": best_p, "fnl_ms": extra["fnl_ms"],
+                              "composed_warp": d.warp != "none"}
+                if dims == 3:
+                    base_extra["rotation_type_3d"] = FNL_ROTATION_3D
                 rows.append(BenchRecord(EFFECT, f"FastNoiseLite {name}", None, fnl[best_p],
-                                        None, PROC_ERR, baseline=True,
-                                        extra={"processes": best_p, "fnl_ms": extra["fnl_ms"],
-                                               "composed_warp": d.warp != "none"}))
+                                        None, PROC_ERR, baseline=True, extra=base_extra))
             rows.append(BenchRecord(EFFECT, name, t["dev"], t["host:e2e"], err, PROC_ERR,
                                     extra=extra))
     finally:
@@ -293,12 +319,59 @@ def procedural_rows(ctx: BenchContext, dev, h: int, w: int) -> list[BenchRecord]
     return rows
 
 
+def simplex3_continuity_rows(ctx: BenchContext, dev, m: int = 20000) -> list[BenchRecord]:
+    """Jumps of 3D OpenSimplex2/2S where the vertex choice changes: the largest step across
+    the planes where two of a point's offsets from its nearest BCC point tie (OpenSimplex2
+    switches the neighbour it takes there), over the 99.9th percentile of the steps at
+    random points, for a step of 2^-16 at frequency 1; ours beside FastNoise Lite's
+    (rotation None). A continuous noise stays near 1; a jump shows as a large ratio and its
+    size (on the [-1, 1] scale) as max_jump."""
+    rng = np.random.default_rng(17)
+    eps = 2.0**-16
+    base = rng.integers(-2, 2, (3, m)).astype(np.float64)
+    a = rng.uniform(0.05, 0.49, m)
+    border = base + np.stack([a, a, a * rng.uniform(0, 0.5, m)])
+    rand = base + rng.uniform(0, 1, (3, m))
+    nrm = np.broadcast_to((np.array([1.0, -1.0, 0.0]) / np.sqrt(2))[:, None], (3, m))
+    rot = [np.stack(RP.bcc_rotate(*v)) for v in (border, rand, nrm)]
+
+    def steps(fn):
+        out = []
+        for p in rot[:2]:
+            lo = np.ascontiguousarray((p - eps * rot[2]).astype(np.float32))
+            hi = np.ascontiguousarray((p + eps * rot[2]).astype(np.float32))
+            out.append(np.abs(fn(hi).astype(np.float64) - fn(lo)))
+        # a few random points straddle a border too: their 99.9th percentile is the slope
+        return out[0].max(), float(np.percentile(out[1], 99.9))
+
+    rows = []
+    for t in ("opensimplex2", "opensimplex2s"):
+        d = Noise(type=t, frequency=1.0, seed=6)
+        peers = {"ours": lambda c: d.at(*c, device=dev)}
+        if fnl_peer.available():
+            f = fnl_peer.make({"noise_type": "NoiseType_" + FNL_TYPES[t], "frequency": 1.0,
+                               "seed": 6, "rotation_type_3d": FNL_ROTATION_3D})
+            peers["FastNoiseLite"] = f.gen_from_coords
+        for who, fn in peers.items():
+            jump, smooth = steps(fn)
+            rows.append(BenchRecord(EFFECT, f"{who} 3D {t} continuity", None, None,
+                                    float(jump / smooth), "border step / random step",
+                                    baseline=who != "ours",
+                                    extra={"max_jump": round(float(jump), 6),
+                                           "random_step_p99_9": round(float(smooth), 6),
+                                           "step": eps, "points": m}))
+    return rows
+
+
 @register_bench(EFFECT)
 def bench_noise(ctx: BenchContext) -> list[BenchRecord]:
     dev = get_device()
     h, w = (min(ctx.height, 270), min(ctx.width, 480)) if ctx.quick else (ctx.height, ctx.width)
     scales = [32.0] if ctx.quick else [4.0, 8.0, 32.0, 128.0]
-    rows = procedural_rows(ctx, dev, h, w)
+    rows = procedural_rows(ctx, dev, (h, w))
+    vol = (16, 64, 64) if ctx.quick else VOLUME
+    rows += procedural_rows(ctx, dev, vol)
+    rows += simplex3_continuity_rows(ctx, dev)
     rows += _image_rows(ctx, dev, h, w, scales)
     rows += _dynamic_rows(ctx, dev, h, w, 32.0, 1)
     if not ctx.quick:

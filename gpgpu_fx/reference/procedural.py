@@ -94,17 +94,23 @@ def _hash(sm, *idx):
     return lattice_hash(sm, *idx) if len(idx) == 2 else lattice_hash3(sm, *idx)
 
 
-def value(sm, *p, period=None):
-    """Value noise at coordinates ``p`` (2 or 3 arrays), lattice periods ``period``."""
+def _blend(sm, p, period, fade, corner):
+    """sum over the corners c of p's lattice cell of prod_axes(fade weight) * corner(hash of
+    c, offsets p - c): value and gradient noise alike."""
     period = period or (0,) * len(p)
     base, frac = _cell(p)
-    t = [_hermite(f) for f in frac]
+    t = [fade(f) for f in frac]
     tot = 0.0
     for c in np.ndindex(*([2] * len(p))):
         w = np.prod([ti if ci else 1 - ti for ti, ci in zip(t, c)], axis=0)
         idx = [_wrap(b + ci, per) for b, ci, per in zip(base, c, period)]
-        tot = tot + w * _value(_hash(sm, *idx))
+        tot = tot + w * corner(_hash(sm, *idx), [f - ci for f, ci in zip(frac, c)])
     return tot
+
+
+def value(sm, *p, period=None):
+    """Value noise at coordinates ``p`` (2 or 3 arrays), lattice periods ``period``."""
+    return _blend(sm, p, period, _hermite, lambda h, d: _value(h))
 
 
 def value_cubic(sm, *p, period=None):
@@ -126,15 +132,7 @@ def value_cubic(sm, *p, period=None):
 
 
 def perlin(sm, *p, period=None):
-    period = period or (0,) * len(p)
-    base, frac = _cell(p)
-    u = [_quintic(f) for f in frac]
-    tot = 0.0
-    for c in np.ndindex(*([2] * len(p))):
-        w = np.prod([ui if ci else 1 - ui for ui, ci in zip(u, c)], axis=0)
-        idx = [_wrap(b + ci, per) for b, ci, per in zip(base, c, period)]
-        tot = tot + w * _grad(_hash(sm, *idx), *[f - ci for f, ci in zip(frac, c)])
-    return tot / _bound("perlin", len(p))
+    return _blend(sm, p, period, _quintic, lambda h, d: _grad(h, *d)) / _bound("perlin", len(p))
 
 
 def _simplex2(sm, x, y, r2: float, bound: float):
