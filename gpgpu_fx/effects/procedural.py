@@ -408,11 +408,13 @@ class Noise:
         out = DeviceImage.empty(shape, np.float32, dev, host_backed=True)
         amp = dev.alloc(4 * n)
         g, l, chunk = chunk_grid(n, dev)
+        vals = []  # zero-copy wraps of host arrays: kept until their launches have run
         for o in range(len(plan)):
-            vals = DeviceImage.from_numpy(octave(o).reshape(1, -1), dev)
-            dev.launch(self._kernel(dev, "proc_accumulate", dims), g, l, out.buffer, amp,
-                       vals.buffer, np.int32(n), np.int32(chunk), np.int32(o),
-                       self._fp(len(plan)), label="noise cellular octave")
+            vals.append(DeviceImage.from_numpy(octave(o).reshape(1, -1), dev))
+            ev = dev.launch(self._kernel(dev, "proc_accumulate", dims), g, l, out.buffer, amp,
+                            vals[-1].buffer, np.int32(n), np.int32(chunk), np.int32(o),
+                            self._fp(len(plan)), label="noise cellular octave")
+        ev.wait()
         dev.release(amp, 4 * n)
         return out
 
