@@ -15,8 +15,9 @@
 // same points.
 //
 // Build options (variants, not sizes): METRIC 0 euclidean (squared while searching),
-// 1 manhattan, 2 chebyshev; FEATURE 0 f1, 1 f2, 2 f2-f1; SEARCH 0 3x3, 1 5x5, 2 brute,
-// 3 exact; TILE 0/1.
+// 1 manhattan, 2 chebyshev; FEATURE the search a feature needs: 0 F1 (f1), 1 F1 and F2
+// (f2, f2-f1, f1+f2, f1*f2, f1/f2; which one is the kernels' fsel argument), 6 F1 and the
+// nearest point's hash (cell); SEARCH 0 3x3, 1 5x5, 2 brute, 3 exact; TILE 0/1.
 #pragma OPENCL FP_CONTRACT OFF
 #include "common.h"
 
@@ -175,8 +176,9 @@ GFX_INLINE float cell_value(uint h) {
     return (float)(int)(gfx_hash32(h ^ CELL_GOLD) >> 8) * 0x1p-23f - 1.0f;
 }
 
-// FEATURE: 0 f1, 1 f2, 2 f2 - f1, 3 f1 + f2, 4 f1 f2, 5 f1 / f2, 6 the nearest cell's value.
-GFX_INLINE float feature_of(float2 f, uint h1) {
+// The feature: FEATURE 0 f1, 6 the nearest cell's value; FEATURE 1: fsel 1 f2, 2 f2 - f1,
+// 3 f1 + f2, 4 f1 f2, 5 f1 / f2 (a kernel argument, so these five share one build).
+GFX_INLINE float feature_of(float2 f, uint h1, int fsel) {
 #if METRIC == 0
     float f1 = gfx_sqrt(f.x), f2 = gfx_sqrt(f.y);
 #else
@@ -184,18 +186,15 @@ GFX_INLINE float feature_of(float2 f, uint h1) {
 #endif
 #if FEATURE == 0
     return f1;
-#elif FEATURE == 1
-    return f2;
-#elif FEATURE == 2
-    return f2 - f1;
-#elif FEATURE == 3
-    return f1 + f2;
-#elif FEATURE == 4
-    return f1 * f2;
-#elif FEATURE == 5
-    return f2 > 0.0f ? f1 / f2 : 0.0f;
-#else
+#elif FEATURE == 6
     return cell_value(h1);
+#else
+    float v = f2;
+    v = fsel == 2 ? f2 - f1 : v;
+    v = fsel == 3 ? f1 + f2 : v;
+    v = fsel == 4 ? f1 * f2 : v;
+    v = fsel == 5 ? (f2 > 0.0f ? f1 / f2 : 0.0f) : v;
+    return v;
 #endif
 }
 
@@ -236,7 +235,7 @@ GFX_INLINE float feature_of(float2 f, uint h1) {
         float2 f = SEARCH_FIRST(ci, cj, fx, fy, &h1);                             \
         int need = ring_bound(2, fx, fy, omin, omax) < TARGET(f.x, f.y);          \
         any |= need;                                                              \
-        out[base + k] = need ? f.x : feature_of(f, h1);                           \
+        out[base + k] = need ? f.x : feature_of(f, h1, fsel);                           \
         scratch[base + k] = need ? -f.y : f.y;                                    \
     }                                                                             \
     if (any) for (int k = s; k < e; k++) {                                        \
@@ -247,7 +246,7 @@ GFX_INLINE float feature_of(float2 f, uint h1) {
         float2 f = (float2)(out[base + k], -scratch[base + k]);                   \
         if (FEATURE == 6) f = SEARCH_FIRST(ci, cj, fx, fy, &h1);                  \
         f = search_rings(f, ci, cj, fx, fy, ncx, ncy, seedh, jit, omin, omax, &h1); \
-        out[base + k] = feature_of(f, h1);                                        \
+        out[base + k] = feature_of(f, h1, fsel);                                        \
     }
 #else
 #define BODY(POS_X, POS_Y)                                                        \
@@ -256,7 +255,7 @@ GFX_INLINE float feature_of(float2 f, uint h1) {
         SPLIT(px, py, ci, cj, fx, fy)                                             \
         uint h1 = 0;                                                              \
         float2 f = SEARCH_FIRST(ci, cj, fx, fy, &h1);                             \
-        out[base + k] = feature_of(f, h1);                                        \
+        out[base + k] = feature_of(f, h1, fsel);                                        \
     }
 #endif
 
@@ -265,7 +264,7 @@ GFX_INLINE float feature_of(float2 f, uint h1) {
 #define WRAP_MOD_SAMPLE(x, n) WRAP_NEAR(x, n)
 __kernel void cellular_grid(__global float* restrict out, __global float* restrict scratch_all,
                             int w, int h, int chunk, int ncx, int ncy, float sx, float sy,
-                            uint seedh, float jit, float omin, float omax) {
+                            uint seedh, float jit, float omin, float omax, int fsel) {
     int j = get_global_id(1);
     int s = get_global_id(0) * chunk;
     if (j >= h || s >= w) return;
@@ -287,7 +286,7 @@ __kernel void cellular_points_eval(__global const float* restrict pos,
                                    __global float* restrict out,
                                    __global float* restrict scratch, int n, int chunk, int ncx,
                                    int ncy, int ncz, uint seedh, float jit, float omin,
-                                   float omax) {
+                                   float omax, int fsel) {
     int s = get_global_id(0) * chunk;
     if (s >= n) return;
     int e = MINI(s + chunk, n);
@@ -451,7 +450,7 @@ __kernel void cellular3_points_eval(__global const float* restrict pos,
                                     __global float* restrict out,
                                     __global float* restrict scratch, int n, int chunk, int ncx,
                                     int ncy, int ncz, uint seedh, float jit, float omin,
-                                    float omax) {
+                                    float omax, int fsel) {
     int s = get_global_id(0) * chunk;
     if (s >= n) return;
     int e = MINI(s + chunk, n);
@@ -463,7 +462,7 @@ __kernel void cellular3_points_eval(__global const float* restrict pos,
         float2 f = SEARCH3_FIRST(&h1);
         int need = shell_bound(2, fx, fy, fz, omin, omax) < TARGET(f.x, f.y);
         any |= need;
-        out[k] = need ? f.x : feature_of(f, h1);
+        out[k] = need ? f.x : feature_of(f, h1, fsel);
         scratch[k] = need ? -f.y : f.y;
     }
     if (any) for (int k = s; k < e; k++) {
@@ -473,14 +472,14 @@ __kernel void cellular3_points_eval(__global const float* restrict pos,
         float2 f = (float2)(out[k], -scratch[k]);
         if (FEATURE == 6) f = SEARCH3_FIRST(&h1);
         f = search3_shells(f, ci, cj, ck, fx, fy, fz, ncx, ncy, ncz, seedh, jit, omin, omax, &h1);
-        out[k] = feature_of(f, h1);
+        out[k] = feature_of(f, h1, fsel);
     }
 #else
     for (int k = s; k < e; k++) {
         SPLIT3
         uint h1 = 0;
         float2 f = SEARCH3_FIRST(&h1);
-        out[k] = feature_of(f, h1);
+        out[k] = feature_of(f, h1, fsel);
     }
 #endif
 }

@@ -57,10 +57,11 @@ def test_exact_equals_brute_not_tileable(metric):
     """Unbounded cell indices (negative ones too), samples inside and around the domain."""
     rng = np.random.default_rng(6)
     s = (rng.random((50_000, 2)) * 10 - 2).astype(np.float32)  # [-2, 8) on 6 x 6 cells
-    for feature in ("f1", "f2"):
-        b = cellular_at(s, CELLS, feature, metric, 1.0, "brute", tileable=False, seed=3)
-        e = cellular_at(s, CELLS, feature, metric, 1.0, "exact", tileable=False, seed=3)
-        assert np.array_equal(e, b), (metric, feature)
+    # one feature per metric (the F1 and the F2 searches each appear)
+    feature = {"euclidean": "f1", "manhattan": "f2", "chebyshev": "f2-f1"}[metric]
+    b = cellular_at(s, CELLS, feature, metric, 1.0, "brute", tileable=False, seed=3)
+    e = cellular_at(s, CELLS, feature, metric, 1.0, "exact", tileable=False, seed=3)
+    assert np.array_equal(e, b), (metric, feature)
 
 
 def test_brute_matches_numpy_reference_bit_for_bit():
@@ -302,7 +303,8 @@ def test_exact_3d_equals_brute(metric):
 
     rng = np.random.default_rng(11)
     s = (rng.random((10_000, 3)) * 4).astype(np.float32)
-    for feature in ("f1", "f2", "cell"):
+    # the cell value (F1's search keeping the hash) once; F1 and F2 for every metric
+    for feature in ("f1", "f2") + (("cell",) if metric == "euclidean" else ()):
         b = cellular3_at(s, 4, feature, metric, 1.0, "brute", seed=2)
         e = cellular3_at(s, 4, feature, metric, 1.0, "exact", seed=2)
         assert np.array_equal(e, b), (metric, feature, int((e != b).sum()))

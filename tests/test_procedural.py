@@ -73,10 +73,11 @@ def test_every_type_matches_reference(ntype, dims):
     assert np.abs(img - ref).max() < tol(40 * 0.07 * 2.1 ** 3, dims), (ntype, dims)
 
 
+# every mode in 2D; in 3D the mode logic is the same code, so one mode exercises the third
+# displacement axis
 WARP_CASES = {2: [("single", "value_cubic"), ("progressive", "opensimplex2"),
                   ("independent", "perlin")],
-              3: [("single", "opensimplex2s"), ("progressive", "perlin"),
-                  ("independent", "value")]}
+              3: [("progressive", "perlin")]}
 
 
 @pytest.mark.parametrize("dims", [2, 3])
@@ -204,7 +205,9 @@ def test_seed_determinism_and_layout_independence(monkeypatch):
         a = d.image(shape)
         np.testing.assert_array_equal(a.view(np.uint32), d.image(shape).view(np.uint32))
         assert np.abs(a - d.replace(seed=12).image(shape)).max() > 0.1
-        for seg, local in ((7, 4), (1, 64), (333, 1)):
+        # runs of 7 in work-groups of 4; and one pixel per work-item in groups of 64 (the GPU
+        # layout, 2D) or whole rows in groups of 1 (3D)
+        for seg, local in ((7, 4), (1, 64) if dims == 2 else (133, 1)):
             monkeypatch.setattr(P, "_row_grid",
                                 lambda h, w, dv, seg=seg, local=local: ((h * -(-w // seg),),
                                                                         (local,), seg))

@@ -116,8 +116,9 @@ def _options(feature: str, metric: str, search: str, tileable: bool) -> str:
         if val not in table:
             raise UsageError(f"unknown cellular {what} {val!r}; choose one of {', '.join(table)}")
     # correctly rounded sqrt/divide (already so on CPUs) keep other devices bit-exact
-    # with the numpy reference
-    return (f"-DFEATURE={FEATURES[feature]} -DMETRIC={METRICS[metric]} "
+    # with the numpy reference; the F2 features share one build (the kernels' fsel)
+    search_class = 0 if feature == "f1" else 6 if feature == "cell" else 1
+    return (f"-DFEATURE={search_class} -DMETRIC={METRICS[metric]} "
             f"-DSEARCH={SEARCHES[search]} -DTILE={int(bool(tileable))} {cellular_defines()} "
             "-cl-fp32-correctly-rounded-divide-sqrt")
 
@@ -134,7 +135,7 @@ class _Setup:
         self.dev = device or get_device()
         omin, omax = offset_range(jitter)
         self.ints = tuple(np.int32(c) for c in self.cells + (1,) * (3 - dims))
-        self.rest = (seed_hash(seed), _jitter(jitter), omin, omax)
+        self.rest = (seed_hash(seed), _jitter(jitter), omin, omax, np.int32(FEATURES[feature]))
         self.scratch_bytes = 4 * n if search == "exact" else 4
         self.scratch = self.dev.alloc(self.scratch_bytes)
 
