@@ -26,6 +26,12 @@
 #define FLAG_H 1u
 #define FLAG_V 2u
 
+// min / max / clamp as plain selects: on PoCL the built-ins are library calls (see
+// docs/pocl.md#library-calls), a call per use in the per-run code
+#define MINV(a, b) ((a) < (b) ? (a) : (b))
+#define MAXV(a, b) ((a) > (b) ? (a) : (b))
+#define CLAMPV(v, lo, hi) MINV(MAXV((v), (lo)), (hi))
+
 // ---- pixel access -------------------------------------------------------------------
 // Colours are compared on the 0-255 display scale: 8-bit values as they are, float values
 // times 255 (1.0 displays as 255; nothing is clipped, so HDR values keep their edges).
@@ -35,7 +41,7 @@
 #undef CH
 #define CH 4
 typedef int4 colT;
-inline colT load_col(__global const uint* src, int i) {
+GFX_INLINE colT load_col(__global const uint* src, int i) {
     uint p = src[i];
     return (int4)((int)(p & 255u), (int)((p >> 8) & 255u), (int)((p >> 16) & 255u), (int)(p >> 24));
 }
@@ -64,7 +70,7 @@ typedef float4 colT;
 #define LD(p, i) ((p)[i])
 #define ST(p, i, v) ((p)[i] = (v))
 #endif
-inline colT load_col(__global const SRC_T* src, int i) {
+GFX_INLINE colT load_col(__global const SRC_T* src, int i) {
     int b = i * CH;
 #if CH >= 3
     return (colT)(CV(LD(src, b)), CV(LD(src, b + 1)), CV(LD(src, b + 2)), CH > 3 ? CV(LD(src, b + 3)) : CV(0));
@@ -82,7 +88,7 @@ inline colT load_col(__global const SRC_T* src, int i) {
 #define LUMA(c) (0.299f * (c).x + 0.587f * (c).y + 0.114f * (c).z)
 // (no fabs/fmin/clamp calls in per-pixel code: on PoCL they are library calls that
 // stop the vectoriser, like abs; plain compares and selects vectorise)
-inline uchar luma8f(float y) {
+GFX_INLINE uchar luma8f(float y) {
     float v = y * 255.0f + 0.5f;
     v = v < 0.0f ? 0.0f : (v > 255.0f ? 255.0f : v);
     return (uchar)(int)v;
@@ -104,7 +110,7 @@ inline uchar luma8f(float y) {
 #else
 // depth: relative difference; background (0, inf, NaN) differs from geometry, not from
 // other background
-inline int depth_edge(float a, float b, float rel) {
+GFX_INLINE int depth_edge(float a, float b, float rel) {
     int fa = ((a > 0.0f) & (a < INFINITY)) ? 1 : 0, fb = ((b > 0.0f) & (b < INFINITY)) ? 1 : 0;
     float d = a - b, m = a < b ? a : b;
     int geo = ((d > rel * m) | (-d > rel * m)) ? 1 : 0;
@@ -118,7 +124,7 @@ inline int depth_edge(float a, float b, float rel) {
 
 #if PIX == 0 && EDGES == 2
 // packed RGBA8 colour (luma only, for the refinement) with float depth edges
-inline void edge_depth_rgba8(__global const uint* restrict src, __global const float* restrict depth,
+GFX_INLINE void edge_depth_rgba8(__global const uint* restrict src, __global const float* restrict depth,
                              __global uchar* restrict fl, __global uchar* restrict lu,
                              __global uint* restrict wts, int i, int ro, int bo, float rel) {
     uint c = src[i];
@@ -132,7 +138,7 @@ inline void edge_depth_rgba8(__global const uint* restrict src, __global const f
 #endif
 
 #if PIX == 0 && EDGES != 2
-inline void edge_rgba8(__global const uint* restrict src, __global uchar* restrict fl,
+GFX_INLINE void edge_rgba8(__global const uint* restrict src, __global uchar* restrict fl,
                        __global uchar* restrict lu, __global uint* restrict wts,
                        int i, int ro, int bo, int t) {
     uint c = src[i], r = src[i + ro], b = src[i + bo];
@@ -157,7 +163,7 @@ inline void edge_rgba8(__global const uint* restrict src, __global uchar* restri
 #if PIX != 0
 // any other layout: 8-bit or float with 1-4 channels (a neighbour offset of 0 compares the
 // pixel with itself: no discontinuity, and no branch in the loop)
-inline void edge_any(__global const SRC_T* restrict src, __global const float* restrict depth,
+GFX_INLINE void edge_any(__global const SRC_T* restrict src, __global const float* restrict depth,
                      __global uchar* restrict fl, __global uchar* restrict lu,
                      __global uint* restrict wts, int i, int ro, int bo, float thr, float rel) {
     colT c = load_col(src, i), cr = load_col(src, i + ro), cb = load_col(src, i + bo);
@@ -208,8 +214,8 @@ __kernel void mlaa_edges(__global const SRC_T* restrict src, __global const floa
 // pixel and takes the first row's colour (Reshetov 2009).
 
 // Integral of the segment (a, ha)-(b, hb) over [x, x + 1], added to pos or neg.
-inline void seg_area(float a, float ha, float b, float hb, float x, float* pos, float* neg) {
-    float lo = fmax(a, x), hi = fmin(b, x + 1.0f);
+GFX_INLINE void seg_area(float a, float ha, float b, float hb, float x, float* pos, float* neg) {
+    float lo = MAXV(a, x), hi = MINV(b, x + 1.0f);
     if (!(hi > lo)) return;
     float s = (hb - ha) / (b - a);
     float h0 = ha + s * (lo - a), h1 = ha + s * (hi - a);
@@ -220,7 +226,7 @@ inline void seg_area(float a, float ha, float b, float hb, float x, float* pos, 
 // Trapezoid areas of pixel column x for the shape [x0, x1] with end heights hl, hr.
 // Both ends crossing (Z or U): two L's meeting on the line at the midpoint. One end: an
 // L from that end's midpoint to the far end of the run.
-inline float2 shape_area(float x, float x0, float x1, float hl, float hr) {
+GFX_INLINE float2 shape_area(float x, float x0, float x1, float hl, float hr) {
     float pos = 0.0f, neg = 0.0f;
     float a = x0, b = x1 + 1.0f;
     if (hl != 0.0f && hr != 0.0f) {
@@ -235,7 +241,7 @@ inline float2 shape_area(float x, float x0, float x1, float hl, float hr) {
     return (float2)(pos, neg);
 }
 
-inline uchar q255(float a) { return (uchar)(int)(a * 255.0f + 0.5f); }
+GFX_INLINE uchar q255(float a) { return (uchar)(int)(a * 255.0f + 0.5f); }
 
 // Height of a run end from its crossing edges: +0.5 when only the first line's pixel
 // beyond the end differs (the silhouette steps toward the first line), -0.5 when only
@@ -250,29 +256,80 @@ inline uchar q255(float a) { return (uchar)(int)(a * 255.0f + 0.5f); }
 // stitch), s = (la - lb) / (lt - lb) in [0, 1] and the height becomes 0.5 s. Binary
 // (aliased) steps have la = lt and keep 0.5; a step whose end pixel is already a mix
 // (antialiased input) is blended that much less, so it is not softened twice.
-inline float end_height(uint up, uint dn, int refine, int la, int lb, int lt) {
+GFX_INLINE float end_height(uint up, uint dn, int refine, int la, int lb, int lt) {
     if (up == dn) return 0.0f;
     float hgt = 0.5f;
-    if (refine && lt != lb) hgt = 0.5f * clamp((float)(la - lb) / (float)(lt - lb), 0.0f, 1.0f);
+    if (refine && lt != lb) hgt = 0.5f * CLAMPV((float)(la - lb) / (float)(lt - lb), 0.0f, 1.0f);
     return up ? hgt : -hgt;
 }
 
-// The scan between lines dominates (the article): the next position from p holding this
-// pass's edge (n when none); on rows as stored, flags without one are skipped four at a time.
-inline int next_edge(__global const uchar* restrict fl, int base, int p, int n, int along, uint prim) {
-    while (p < n) {
-        if (along == 1) {
-            while (p < n && ((base + p) & 3) != 0 && !(fl[base + p] & prim)) p++;
-            while (p + 4 <= n && ((base + p) & 3) == 0 &&
-                   !(*(__global const uint*)(fl + base + p) & (prim * 0x01010101u)))
-                p += 4;
+// ---- the scan along an edge line (both kernels) ---------------------------------------
+// Flags of this pass along the edge lines: FHF(line, x) this pass's edge between lines
+// `line` and `line + 1` at x, FVF(r, c) the crossing edge between c and c + 1 on line r
+// (0 outside the image).
+#define FHF(ln, x) ((((ln) >= 0) & ((ln) < nl) & ((x) >= 0) & ((x) < n)) ? ((fl[(x) * along + (ln) * across] & prim) != 0u) : 0)
+#define FVF(r, c) ((((r) >= 0) & ((r) < nl) & ((c) >= 0) & ((c) < n - 1)) ? ((fl[(c) * along + (r) * across] & cross) != 0u) : 0)
+// an X junction at c | c + 1: both rows of the edge line cross there (a run splits in mode "fit")
+#define SPLIT(line, c) (FVF(line, c) & FVF((line) + 1, c))
+// the same where 0 <= c < n - 1 and line + 1 < nl are known: no bounds to test
+#define SPLIT_IN(line, c) ((fl[(c) * along + (line) * across] & fl[(c) * along + ((line) + 1) * across] & cross) != 0u)
+// A checker cell (mode "fit"): a run of one pixel crossed on both rows at both ends (noise,
+// dither, checkerboards): no silhouette can be read from it, so it stays as it is.
+#define CHECKER(line, x) (SPLIT(line, (x) - 1) & SPLIT(line, x))
+
+// The scan between lines dominates (the article): the next position from p that starts a
+// run, i.e. holds this pass's edge (n when none). With `fit` (mode "fit") it passes over
+// checker cells and over isolated one-pixel runs with no crossing edge at either end
+// (straight, so the weights pass would leave them as they are). p follows a run's end or
+// a skipped cell, so any such position starts a run. On rows as stored eight positions
+// are tested at once from aligned words of the row's flags (and the next row's, in mode
+// "fit"): the word holding p with the positions before p masked off, then word by word,
+// so dense short runs (grain) or checker cells (noise) cost a branch per word instead of
+// several per position. Words are read aligned (vload8 is a call on PoCL, see
+// docs/pocl.md#word-scan); the second row is aligned when rows are a multiple of 8.
+GFX_INLINE int scan_next(__global const uchar* restrict fl, int n, int nl, int along, int across,
+                         uint prim, uint cross, int line, int p, int fit) {
+    if (along == 1) {
+        int base = line * across, nb = base + across;
+        uint ps = prim >> 1, cs = cross >> 1;
+        const ulong ones = 0x0101010101010101ul;
+        int al = (across & 7) == 0;
+        int q = p - ((base + p) & 7);
+        // position q - 1 (needed only when q = p: before that, p - 1 is in the word): this
+        // pass's edge there, a crossing edge on either row, on both
+        ulong hp = 0ul, vp = 0ul, sp = 0ul;
+        if (fit && q == p && p > 0 && q + 8 < n) {
+            uint ft = fl[base + p - 1], fb = fl[nb + p - 1];
+            hp = (ft & prim) != 0u;
+            vp = ((ft | fb) & cross) != 0u;
+            sp = (ft & fb & cross) != 0u;
         }
-        if (p >= n || (fl[base + p * along] & prim)) return p;
-        p++;
+        ulong keep = ~0ul << (8 * (p - q)), inside = q < 0 ? ~0ul << (8 * -q) : ~0ul;
+        while (q + 8 < n) {  // (the crossing edges at q + 7 need q + 8 < n)
+            ulong t = *(__global const ulong*)(fl + base + q);
+            ulong hb = (t >> ps) & ones & inside, live = hb & keep;
+            if (fit) {
+                ulong b = al ? *(__global const ulong*)(fl + nb + q) : as_ulong(vload8(0, fl + nb + q));
+                ulong vt = (t >> cs) & ones & inside, vb = (b >> cs) & ones & inside;
+                ulong s = vt & vb, v = vt | vb;
+                ulong hn = (hb >> 8) | ((ulong)((fl[base + q + 8] & prim) != 0u) << 56);
+                ulong checker = s & ((s << 8) | sp);
+                ulong lone = ~((hb << 8) | hp) & ~hn & ~(v | (v << 8) | vp);
+                live &= ~(checker | lone);
+                hp = hb >> 56; vp = v >> 56; sp = s >> 56;
+            }
+            // the first live byte: the byte flags below its lowest set bit, counted by a
+            // multiply (clz is a library call on PoCL)
+            if (live) return q + (int)((((live & (~live + 1ul)) - 1ul) & ones) * ones >> 56);
+            keep = inside = ~0ul;
+            q += 8;
+        }
+        p = MAXV(p, q);
     }
+    for (; p < n; p++)
+        if (FHF(line, p) && !(fit && CHECKER(line, p))) return p;
     return n;
 }
-
 // The horizontal pass. Work-item `line` handles the edge between lines `line` and
 // `line + 1` of an image of `nl` lines of `n` pixels. Input element (pos, line) is at
 // pos * along + line * across of `fl` (along = 1, across = n: the image's rows as stored,
@@ -297,7 +354,7 @@ __kernel void mlaa_weights(__global const uchar* restrict fl, __global const uch
     GFX_GUARD(line, nl - 1);
     int base = line * across, nbase = base + across;
     int p = 0;
-    while ((p = next_edge(fl, base, p, n, along, prim)) < n) {
+    while ((p = scan_next(fl, n, nl, along, across, prim, cross, line, p, 0)) < n) {
         int x0 = p;
         while (p < n && (fl[base + p * along] & prim)) p++;
         int x1 = p - 1;
@@ -306,7 +363,7 @@ __kernel void mlaa_weights(__global const uchar* restrict fl, __global const uch
         for (int side = 0; side < 2; side++) {
             int inside = side ? x1 : x0, beyond = side ? x1 + 1 : x0 - 1;
             if (beyond < 0 || beyond >= n) continue;
-            int e = base + min(inside, beyond) * along;
+            int e = base + MINV(inside, beyond) * along;
             uint up = fl[e] & cross, dn = fl[e + across] & cross;
             int la = 0, lb = 0, lt = 0;
             if (refine && (up != dn)) {
@@ -347,53 +404,56 @@ __kernel void mlaa_weights(__global const uchar* restrict fl, __global const uch
 #define FARGS __global const uchar* restrict fl, __global const uchar* restrict lu, int n, int nl, \
               int along, int across, int lalong, int lacross, uint prim, uint cross, int thr
 #define FPASS fl, lu, n, nl, along, across, lalong, lacross, prim, cross, thr
-#define FHF(ln, x) ((((ln) >= 0) & ((ln) < nl) & ((x) >= 0) & ((x) < n)) ? ((fl[(x) * along + (ln) * across] & prim) != 0u) : 0)
-#define FVF(r, c) ((((r) >= 0) & ((r) < nl) & ((c) >= 0) & ((c) < n - 1)) ? ((fl[(c) * along + (r) * across] & cross) != 0u) : 0)
 #define FLU(r, x) ((int)lu[(x) * lalong + (r) * lacross])
 #define BUMP_LENGTH 2.0f
 
-// the crossing edges on both rows at c | c + 1: an X junction splits the run there
-inline int fit_split(FARGS, int line, int c) { return FVF(line, c) & FVF(line + 1, c); }
+// An X junction at c (both rows cross) between xi (in the run) and xb: the side its thin
+// diagonal steps to (+-1), 0 for a T or an unresolved X. Pixels A B / C D (columns c,
+// c + 1): the diagonal of one colour that is one pixel thick (differs from the pixel above
+// A or below D) is a thin line going through; its edges pair up around the other diagonal.
+GFX_INLINE int fit_xsign(FARGS, int line, int xi, int xb, int c) {
+    if (!FHF(line, xb)) return 0;
+    int dm = FLU(line, c) - FLU(line + 1, c + 1), da = FLU(line, c + 1) - FLU(line + 1, c);
+    int mn = ((dm < thr) & (dm > -thr)) & (FHF(line - 1, c) | FHF(line + 1, c + 1));
+    int an = ((da < thr) & (da > -thr)) & (FHF(line - 1, c + 1) | FHF(line + 1, c));
+    if (mn == an) return 0;
+    int left = xb < xi;
+    return (mn == left) ? 1 : -1;
+}
 
 // Kind of a run end between xi (in the run) and xb (beyond): +-1 a step toward line -+ 1
 // with a stair beyond it, +-2 a bump (nothing beyond), 0 none (corner, T, unresolved X,
 // border). See _Lines.end in the reference.
-inline int fit_end(FARGS, int line, int xi, int xb) {
+GFX_INLINE int fit_end(FARGS, int line, int xi, int xb) {
     if (xb < 0 || xb >= n) return 0;
-    int c = min(xi, xb);
-    int u = FVF(line, c), d = FVF(line + 1, c);
-    int sg;
+    int c = MINV(xi, xb);  // 0 <= c < n - 1, and rows line and line + 1 exist: no bounds to test
+    int e = c * along + line * across;
+    int u = (fl[e] & cross) != 0u, d = (fl[e + across] & cross) != 0u;
+    if (!(u | d)) return 0;
+    int sg = u - d;
     if (u & d) {
-        if (!FHF(line, xb)) return 0;
-        int dm = FLU(line, c) - FLU(line + 1, c + 1), da = FLU(line, c + 1) - FLU(line + 1, c);
-        int mn = ((dm < thr) & (dm > -thr)) & (FHF(line - 1, c) | FHF(line + 1, c + 1));
-        int an = ((da < thr) & (da > -thr)) & (FHF(line - 1, c + 1) | FHF(line + 1, c));
-        if (mn == an) return 0;
-        int left = xb < xi;
-        sg = (mn == left) ? 1 : -1;
-    } else if (u) {
-        sg = 1;
-    } else if (d) {
-        sg = -1;
-    } else {
-        return 0;
+        sg = fit_xsign(FPASS, line, xi, xb, c);
+        if (sg == 0) return 0;
     }
-    if (!FHF(line - sg, xb)) {
-        if (FVF(sg > 0 ? line - 1 : line + 2, c)) return 0;
-        return 2 * sg;
+    int r = line - sg;  // the line the stair beyond lies on (line + 1 always exists)
+    if (r < 0 || !(fl[xb * along + r * across] & prim)) {
+        // no stair beyond the step: a corner where the crossing edge goes on past it
+        // (Jimenez et al. 2012 detect corners the same way), else a bump
+        int rc = sg > 0 ? line - 1 : line + 2;
+        return (rc >= 0 && rc < nl && (fl[c * along + rc * across] & cross)) ? 0 : 2 * sg;
     }
     return sg;
 }
 
 // x of the far step of the stair beyond a step end, -1 when that stair does not go on
 // the same way
-inline int fit_far(FARGS, int line, int xi, int xb, int sg, int maxs) {
+GFX_INLINE int fit_far(FARGS, int line, int xi, int xb, int sg, int maxs) {
     int ln = line - sg;
     int step = xb < xi ? -1 : 1;
     int x = xb, k = 0;
     while (k < maxs) {
         int nx = x + step;
-        if (nx < 0 || nx >= n || !FHF(ln, nx) || fit_split(FPASS, ln, min(x, nx))) break;
+        if (nx < 0 || nx >= n || !FHF(ln, nx) || SPLIT(ln, MINV(x, nx))) break;
         x = nx;
         k++;
     }
@@ -401,14 +461,14 @@ inline int fit_far(FARGS, int line, int xi, int xb, int sg, int maxs) {
     return step < 0 ? x : x + 1;
 }
 
-inline float fit_refine(FARGS, int line, int sg, int inside, int mid) {
+GFX_INLINE float fit_refine(FARGS, int line, int sg, int inside, int mid) {
     int r = sg > 0 ? line : line + 1, o = sg > 0 ? line + 1 : line;
     int la = FLU(r, inside), lb = FLU(o, inside), lt = FLU(r, mid);
-    return lt == lb ? 1.0f : clamp((float)(la - lb) / (float)(lt - lb), 0.0f, 1.0f);
+    return lt == lb ? 1.0f : CLAMPV((float)(la - lb) / (float)(lt - lb), 0.0f, 1.0f);
 }
 
 // (above, below) area of a linear height from ha to hb over half a pixel column
-inline float2 half_areas(float ha, float hb) {
+GFX_INLINE float2 half_areas(float ha, float hb) {
     if (ha >= 0.0f && hb >= 0.0f) return (float2)(0.25f * (ha + hb), 0.0f);
     if (ha <= 0.0f && hb <= 0.0f) return (float2)(0.0f, -0.25f * (ha + hb));
     float t = ha / (ha - hb);
@@ -416,28 +476,18 @@ inline float2 half_areas(float ha, float hb) {
     return (float2)(0.25f * hb * (1.0f - t), -0.25f * ha * t);
 }
 
-// One run's height model (see fit_heights in the reference)
-typedef struct {
-    int z;              // 1: one fitted line (Z), 0: per-end L's
-    float hm, xm, q;    // Z: h = hm + (X - xm) / q
-    float m;            // the run's middle
-    float rl, rr;       // refinement factors of the two ends
-    int sl, sr, both;   // end signs; both ends step (U)
-    float al, ar, ll, lr;  // L's: end positions and lengths
-} FitShape;
+// The run's height model (see fit_heights in the reference), with the slopes as factors
+// so that evaluating it costs no division. Z: one line h = hm + (X - xm) k, clamped to
+// [-1, 1] (the fit takes the phase: no refinement).
+GFX_INLINE float fit_zh(float hm, float xm, float k, float X) { return CLAMPV(hm + (X - xm) * k, -1.0f, 1.0f); }
 
-inline float fit_h(const FitShape* s, float X) {
-    float h;
-    if (s->z) {
-        h = s->hm + (X - s->xm) / s->q;  // (the fit takes the phase: no refinement)
-    } else {
-        h = 0.0f;
-        if (s->sl && (!s->both || X <= s->m))
-            h += 0.5f * (float)s->sl * s->rl * clamp(1.0f - (X - s->al) / s->ll, 0.0f, 1.0f);
-        if (s->sr && (!s->both || X >= s->m))
-            h += 0.5f * (float)s->sr * s->rr * clamp(1.0f - (s->ar - X) / s->lr, 0.0f, 1.0f);
-    }
-    return clamp(h, -1.0f, 1.0f);
+// L and U: |h| from each stepping end down to the edge line, gl / gr the end heights
+// (0.5 x refinement, 0 without a step) over lengths 1 / il and 1 / ir; for a U (`both`)
+// each L reaches the middle m only. The height keeps the sign of the steps throughout.
+GFX_INLINE float fit_lh(float gl, float gr, float al, float ar, float il, float ir, int both, float m, float X) {
+    float wl = (!both || X <= m) ? gl : 0.0f, wr = (!both || X >= m) ? gr : 0.0f;
+    float h = wl * CLAMPV(1.0f - (X - al) * il, 0.0f, 1.0f) + wr * CLAMPV(1.0f - (ar - X) * ir, 0.0f, 1.0f);
+    return MINV(h, 1.0f);
 }
 
 __kernel void mlaa_weights_fit(__global const uchar* restrict fl, __global const uchar* restrict lu,
@@ -450,54 +500,69 @@ __kernel void mlaa_weights_fit(__global const uchar* restrict fl, __global const
     GFX_GUARD(line, nl - 1);
     int base = line * across;
     int p = 0;
-    while ((p = next_edge(fl, base, p, n, along, prim)) < n) {
+    while ((p = scan_next(fl, n, nl, along, across, prim, cross, line, p, 1)) < n) {
         int x0 = p;
-        while (p + 1 < n && (fl[base + (p + 1) * along] & prim) && !fit_split(FPASS, line, p)) p++;
+        while (p + 1 < n && (fl[base + (p + 1) * along] & prim) && !SPLIT_IN(line, p)) p++;
         int x1 = p;
         p++;
         int el = fit_end(FPASS, line, x0, x0 - 1), er = fit_end(FPASS, line, x1, x1 + 1);
         if (el == 0 && er == 0) continue;
-        FitShape s;
-        float a = (float)x0, b = (float)(x1 + 1);
+        float a = (float)x0, b = (float)(x1 + 1), m = 0.5f * (a + b);
         int mid = (x0 + x1) >> 1;
-        s.m = 0.5f * (a + b);
-        s.sl = el > 0 ? 1 : (el < 0 ? -1 : 0);
-        s.sr = er > 0 ? 1 : (er < 0 ? -1 : 0);
-        int fl_ = (el == 1 || el == -1) ? fit_far(FPASS, line, x0, x0 - 1, s.sl, maxs) : -1;
-        int fr_ = (er == 1 || er == -1) ? fit_far(FPASS, line, x1, x1 + 1, s.sr, maxs) : -1;
-        s.rl = (refine && s.sl) ? fit_refine(FPASS, line, s.sl, x0, mid) : 1.0f;
-        s.rr = (refine && s.sr) ? fit_refine(FPASS, line, s.sr, x1, mid) : 1.0f;
-        s.both = (s.sl != 0) & (s.sr != 0);
-        s.z = s.both & (s.sl != s.sr);
-        s.al = a; s.ar = b;
-        if (s.z) {
-            // least squares x = p + q h over the step midpoints
-            float sh = 0.5f * (float)(s.sl + s.sr), sx = a + b, cnt = 2.0f;
-            if (fl_ >= 0) { sh += 1.5f * (float)s.sl; sx += (float)fl_; cnt += 1.0f; }
-            if (fr_ >= 0) { sh += 1.5f * (float)s.sr; sx += (float)fr_; cnt += 1.0f; }
-            s.hm = sh / cnt; s.xm = sx / cnt;
+        int sl = el > 0 ? 1 : (el < 0 ? -1 : 0), sr = er > 0 ? 1 : (er < 0 ? -1 : 0);
+        int fl_ = (el == 1 || el == -1) ? fit_far(FPASS, line, x0, x0 - 1, sl, maxs) : -1;
+        int fr_ = (er == 1 || er == -1) ? fit_far(FPASS, line, x1, x1 + 1, sr, maxs) : -1;
+        int both = (sl != 0) & (sr != 0);
+        int on = line * oacross, op = (line + 1) * oacross;
+        if (both & (sl != sr)) {
+            // Z: least squares x = p + q h over the step midpoints; k = 1 / q
+            float sh = 0.5f * (float)(sl + sr), sx = a + b, cnt = 2.0f;
+            if (fl_ >= 0) { sh += 1.5f * (float)sl; sx += (float)fl_; cnt += 1.0f; }
+            if (fr_ >= 0) { sh += 1.5f * (float)sr; sx += (float)fr_; cnt += 1.0f; }
+            float hm = sh / cnt, xm = sx / cnt;
             float shh = 0.0f, shx = 0.0f, dh;
-            dh = 0.5f * (float)s.sl - s.hm; shh += dh * dh; shx += dh * (a - s.xm);
-            dh = 0.5f * (float)s.sr - s.hm; shh += dh * dh; shx += dh * (b - s.xm);
-            if (fl_ >= 0) { dh = 1.5f * (float)s.sl - s.hm; shh += dh * dh; shx += dh * ((float)fl_ - s.xm); }
-            if (fr_ >= 0) { dh = 1.5f * (float)s.sr - s.hm; shh += dh * dh; shx += dh * ((float)fr_ - s.xm); }
-            s.q = shx / shh;
+            dh = 0.5f * (float)sl - hm; shh += dh * dh; shx += dh * (a - xm);
+            dh = 0.5f * (float)sr - hm; shh += dh * dh; shx += dh * (b - xm);
+            if (fl_ >= 0) { dh = 1.5f * (float)sl - hm; shh += dh * dh; shx += dh * ((float)fl_ - xm); }
+            if (fr_ >= 0) { dh = 1.5f * (float)sr - hm; shh += dh * dh; shx += dh * ((float)fr_ - xm); }
+            float k = shh / shx;
+            float h0 = fit_zh(hm, xm, k, a);
+            for (int x = x0; x <= x1; x++) {
+                float X = (float)x;
+                float h1 = fit_zh(hm, xm, k, X + 0.5f), h2 = fit_zh(hm, xm, k, X + 1.0f);
+                float2 a1 = half_areas(h0, h1), a2 = half_areas(h1, h2);
+                h0 = h2;
+                int o = x * oalong;
+                wts[(o + on) * ostride + onext] = q255(a1.x + a2.x);
+                wts[(o + op) * ostride + oprev] = q255(a1.y + a2.y);
+            }
         } else {
+            // L and U: from each step over the stair beyond it, else half the run, a bump
+            // over at most BUMP_LENGTH
+            float rl = (refine && sl) ? fit_refine(FPASS, line, sl, x0, mid) : 1.0f;
+            float rr = (refine && sr) ? fit_refine(FPASS, line, sr, x1, mid) : 1.0f;
             float hlen = 0.5f * (b - a), fm = (float)maxs;
             float ll = hlen, lr = hlen;
-            if (el == 2 || el == -2) ll = fmin(ll, BUMP_LENGTH);
-            if (er == 2 || er == -2) lr = fmin(lr, BUMP_LENGTH);
-            if (fl_ >= 0) ll = s.both ? fmin(a - (float)fl_, ll) : a - (float)fl_;
-            if (fr_ >= 0) lr = s.both ? fmin((float)fr_ - b, lr) : (float)fr_ - b;
-            s.ll = fmin(ll, fm); s.lr = fmin(lr, fm);
-        }
-        for (int x = x0; x <= x1; x++) {
-            float X = (float)x;
-            float h0 = fit_h(&s, X), h1 = fit_h(&s, X + 0.5f), h2 = fit_h(&s, X + 1.0f);
-            float2 a1 = half_areas(h0, h1), a2 = half_areas(h1, h2);
-            int o = x * oalong;
-            wts[(o + line * oacross) * ostride + onext] = q255(a1.x + a2.x);
-            wts[(o + (line + 1) * oacross) * ostride + oprev] = q255(a1.y + a2.y);
+            if (el == 2 || el == -2) ll = MINV(ll, BUMP_LENGTH);
+            if (er == 2 || er == -2) lr = MINV(lr, BUMP_LENGTH);
+            if (fl_ >= 0) ll = both ? MINV(a - (float)fl_, ll) : a - (float)fl_;
+            if (fr_ >= 0) lr = both ? MINV((float)fr_ - b, lr) : (float)fr_ - b;
+            float gl = sl ? 0.5f * rl : 0.0f, gr = sr ? 0.5f * rr : 0.0f;
+            float il = 1.0f / MINV(ll, fm), ir = 1.0f / MINV(lr, fm);
+            // the area lies on the steps' side of the edge line: above it (the first line's
+            // pixel, share from the second) for steps toward the first line
+            int up = (sl ? sl : sr) > 0;
+            float h0 = fit_lh(gl, gr, a, b, il, ir, both, m, a);
+            for (int x = x0; x <= x1; x++) {
+                float X = (float)x;
+                float h1 = fit_lh(gl, gr, a, b, il, ir, both, m, X + 0.5f);
+                float h2 = fit_lh(gl, gr, a, b, il, ir, both, m, X + 1.0f);
+                uchar w = q255(0.25f * (h0 + h1) + 0.25f * (h1 + h2));
+                h0 = h2;
+                int o = x * oalong;
+                wts[(o + on) * ostride + onext] = up ? w : (uchar)0;
+                wts[(o + op) * ostride + oprev] = up ? (uchar)0 : w;
+            }
         }
     }
 }
@@ -508,7 +573,7 @@ __kernel void mlaa_weights_fit(__global const uchar* restrict fl, __global const
 // OpenCL C). Measured at 720p / 1080p: 0.75 / 1.9 ms against 1.1-1.2 / 2.5-2.7 ms for a
 // per-byte loop over 64-row bands; the remainder columns and rows go byte by byte.
 #define TBAND 16
-inline uchar swap_bits(uchar v) { return (uchar)(((v & FLAG_H) << 1) | ((v & FLAG_V) >> 1)); }
+GFX_INLINE uchar swap_bits(uchar v) { return (uchar)(((v & FLAG_H) << 1) | ((v & FLAG_V) >> 1)); }
 #define TCOL(J) (uchar16)(r[0].s##J, r[1].s##J, r[2].s##J, r[3].s##J, r[4].s##J, r[5].s##J, r[6].s##J, \
                           r[7].s##J, r[8].s##J, r[9].s##J, r[10].s##J, r[11].s##J, r[12].s##J, r[13].s##J, \
                           r[14].s##J, r[15].s##J)
@@ -548,7 +613,7 @@ __kernel void mlaa_untranspose(__global const uchar2* restrict t, __global uchar
 // ---- blending ------------------------------------------------------------------------
 // out = c + sum_k w_k (n_k - c) over the four neighbours, weights in 1/255. A pixel can
 // take at most 0.5 from each side; where the four sum past 1 they are scaled to sum 1.
-inline void norm_weights(int* wu, int* wd, int* wl, int* wr) {
+GFX_INLINE void norm_weights(int* wu, int* wd, int* wl, int* wr) {
     int tot = *wu + *wd + *wl + *wr;
     if (tot > 255) {
         *wu = *wu * 255 / tot; *wd = *wd * 255 / tot;
@@ -562,19 +627,20 @@ inline void norm_weights(int* wu, int* wd, int* wl, int* wr) {
 // mode "fit": one direction per pixel, the one with the larger weight (a tie half of each);
 // a pixel between two edges of it takes w^2 / (w1 + w2) from each (select_weights in the
 // reference)
-inline void select_weights(int* wu, int* wd, int* wl, int* wr) {
-    int hv = max(*wu, *wd), vv = max(*wl, *wr);
+GFX_INLINE void select_weights(int* wu, int* wd, int* wl, int* wr) {
+    int hv = MAXV(*wu, *wd), vv = MAXV(*wl, *wr);
     if (hv > vv) { *wl = 0; *wr = 0; }
     else if (vv > hv) { *wu = 0; *wd = 0; }
     else { *wu >>= 1; *wd >>= 1; *wl >>= 1; *wr >>= 1; }
+    // (with one side zero the other keeps its weight: w^2 / w, no division needed)
     int t = *wu + *wd;
-    if (t > 0) { *wu = *wu * *wu / t; *wd = *wd * *wd / t; }
+    if (*wu && *wd) { *wu = *wu * *wu / t; *wd = *wd * *wd / t; }
     t = *wl + *wr;
-    if (t > 0) { *wl = *wl * *wl / t; *wr = *wr * *wr / t; }
+    if (*wl && *wr) { *wl = *wl * *wl / t; *wr = *wr * *wr / t; }
 }
 
 #if PIX == 0
-inline uint blend_px(uint c, uint u, uint d, uint l, uint r, int wu, int wd, int wl, int wr) {
+GFX_INLINE uint blend_px(uint c, uint u, uint d, uint l, uint r, int wu, int wd, int wl, int wr) {
     int wc = 255 - (wu + wd + wl + wr);
     uint o = 0u;
     for (int s = 0; s < 32; s += 8) {
@@ -614,12 +680,12 @@ __kernel void mlaa_blend(__global const SRC_T* restrict src, __global SRC_T* res
         uint wv = wts[i];
         int wd = (int)(wv & 255u), wu = (int)((wv >> 8) & 255u);
         int wr = (int)((wv >> 16) & 255u), wl = (int)(wv >> 24);
-#if MODE == 1
-        select_weights(&wu, &wd, &wl, &wr);
-#endif
 #if PIX == 0
         uint c = src[i];
         if (wv == 0u) { dst[i] = c; x++; continue; }
+#if MODE == 1
+        select_weights(&wu, &wd, &wl, &wr);
+#endif
         norm_weights(&wu, &wd, &wl, &wr);
         // a zero weight never reads its neighbour, so out-of-image ones are never used
         uint u = wu ? src[i - w] : 0u, d = wd ? src[i + w] : 0u;
@@ -632,6 +698,9 @@ __kernel void mlaa_blend(__global const SRC_T* restrict src, __global SRC_T* res
             x++;
             continue;
         }
+#if MODE == 1
+        select_weights(&wu, &wd, &wl, &wr);
+#endif
         norm_weights(&wu, &wd, &wl, &wr);
         for (int k = 0; k < CH; k++) {
             VAL_T c = LD(src, o + k);

@@ -498,6 +498,57 @@ def test_fit_leaves_already_exact_images_alone():
         assert not np.array_equal(gpgpu_fx.mlaa(img, mode="article"), img)
 
 
+def _checker_cells(flags: np.ndarray) -> np.ndarray:
+    """Pixels whose horizontal run is one pixel crossed on both rows at both ends, from the
+    flags alone (the rule the weights pass follows, written out independently)."""
+    h = (flags[:-1] & 1) > 0
+    v = (flags & 2) > 0
+    split = v[:-1] & v[1:]
+    split[:, -1] = False  # no crossing edge past the last column
+    left = np.zeros_like(split)
+    left[:, 1:] = split[:, :-1]
+    out = np.zeros(flags.shape, bool)
+    out[:-1] = h & left & split
+    return out
+
+
+def test_fit_leaves_checker_cells_alone():
+    # uniform noise: almost every run is a checker cell (one pixel crossed on both rows at
+    # both ends), where no silhouette can be read; mode "fit" gives those pixels no weight
+    # from either pass and leaves the noise almost as it is (the article's runs span
+    # whole rows there and end at the border: it changes nothing)
+    rng = np.random.default_rng(4)
+    img = rng.integers(0, 256, (61, 83, 4), dtype=np.uint8)
+    p = planes(img)
+    hc = _checker_cells(p["flags"])
+    vc = _checker_cells(ref.transpose_flags(p["flags"])).T
+    assert hc.mean() > 0.9 and vc.mean() > 0.9
+    assert p["wd"][hc].max() == 0 and p["wu"][1:][hc[:-1]].max() == 0
+    assert p["wr"][vc].max() == 0 and p["wl"][:, 1:][vc[:, :-1]].max() == 0
+    assert (gpgpu_fx.mlaa(img) != img).any(axis=2).mean() < 0.05
+
+
+def test_fit_scan_matches_reference_on_mixed_content():
+    # the weights pass tests eight positions at once (aligned words, masked ends of rows,
+    # the word before a run carried over): a frame of odd size with uniform noise, grain
+    # on a ramp, flat areas and shapes side by side gives the reference's weights
+    rng = np.random.default_rng(9)
+    h, w = 45, 91
+    img = np.zeros((h, w, 4), np.uint8)
+    img[..., 3] = 255
+    img[:, :30, :3] = rng.integers(0, 256, (h, 30, 3))
+    ramp = np.linspace(40, 220, 31)[None, :, None] + rng.normal(0, 6, (h, 31, 3))
+    img[:, 30:61, :3] = np.clip(ramp, 0, 255)
+    img[:, 61:, :3] = shapes2d.colorize(shapes2d.rasterize(shapes2d.disc(11.3, 15.2, 22.1), h, 30, 1))[..., :3]
+    img[5:9, 40:52, :3] = 0  # a flat bar inside the grain
+    for im in (img, np.ascontiguousarray(img[:, 3:])):  # two row alignments
+        p = planes(im)
+        wref = ref.fit_weights(ref.discontinuities(im), ref.luma(im), 16)
+        for k in ("wd", "wu", "wr", "wl"):
+            assert np.abs(p[k].astype(int) - wref[k]).max() <= 1, k
+        assert np.abs(gpgpu_fx.mlaa(im).astype(int) - ref.mlaa(im).astype(int)).max() <= 1
+
+
 def test_fit_45_degree_staircase_takes_one_eighth():
     # a 45 degree staircase: both passes see the same steps; blended once, each pixel
     # beside a step takes the 1/8 its corner triangle covers (the article's takes 1/4)

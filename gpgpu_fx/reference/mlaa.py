@@ -143,6 +143,11 @@ class _Lines:
         """An X junction at c | c + 1: both rows of the edge line cross there."""
         return self.vf(line, c) and self.vf(line + 1, c)
 
+    def checker(self, line: int, x0: int, x1: int) -> bool:
+        """A checker cell: a run of one pixel crossed on both rows at both ends (uniform
+        noise, dither, checkerboards). No silhouette can be read from it: it stays as it is."""
+        return x0 == x1 and self.split(line, x0 - 1) and self.split(line, x0)
+
     def runs(self, line: int):
         x = 0
         while x < self.n:
@@ -220,13 +225,16 @@ def fit_heights(lines: _Lines, line: int, x0: int, x1: int, max_search: int = 64
     """Silhouette height above the edge line at x = x0, x0 + 0.5, ..., x1 + 1 for the run
     [x0, x1] (None when it stays straight).
 
-    Z (steps in opposite directions): the least-squares line x = p + q h through the two
-    step midpoints (h = +-0.5) and, where the neighbouring stairs continue the staircase,
-    their far step midpoints (h = +-1.5), so near-45 degree staircases get their slope and
-    phase from four steps instead of two. L and U: from each step a line down to the edge
+    A checker cell (:meth:`_Lines.checker`) stays straight. Z (steps in opposite
+    directions): the least-squares line x = p + q h through the two step midpoints
+    (h = +-0.5) and, where the neighbouring stairs continue the staircase, their far step
+    midpoints (h = +-1.5), so near-45 degree staircases get their slope and phase from four
+    steps instead of two. L and U: from each step a line down to the edge
     line over the stair beyond it (where there is one), else over half the run (as in
     Jimenez's MLAA), a bump over at most 2 px.
     """
+    if lines.checker(line, x0, x1):
+        return None
     hl = lines.end(line, x0, x0 - 1)
     hr = lines.end(line, x1, x1 + 1)
     if hl == 0 and hr == 0:
