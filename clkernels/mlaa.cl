@@ -507,13 +507,32 @@ __kernel void mlaa_weights_fit(__global const uchar* restrict fl, __global const
         p++;
         int el = fit_end(FPASS, line, x0, x0 - 1), er = fit_end(FPASS, line, x1, x1 + 1);
         if (el == 0 && er == 0) continue;
+        int on = line * oacross, op = (line + 1) * oacross;
+        if (x0 == x1 && el != 1 && el != -1 && er != 1 && er != -1) {
+            // one pixel, no stair beyond either end (bumps: grain, dots, dash ends), in
+            // closed form: each stepping end's height 0.5 r falls to 0 at the middle, a
+            // quarter pixel of area each side of it, r the refinement; a Z (opposite
+            // bumps) crosses the line there, 1/8 on each side
+            int o = x0 * oalong;
+            if (el && er && (el > 0) != (er > 0)) {
+                wts[(o + on) * ostride + onext] = q255(0.125f);
+                wts[(o + op) * ostride + oprev] = q255(0.125f);
+            } else {
+                float rl = (refine && el) ? fit_refine(FPASS, line, el > 0 ? 1 : -1, x0, x0) : 1.0f;
+                float rr = (refine && er) ? fit_refine(FPASS, line, er > 0 ? 1 : -1, x0, x0) : 1.0f;
+                uchar w = q255(0.125f * ((el ? rl : 0.0f) + (er ? rr : 0.0f)));
+                int up = (el ? el : er) > 0;
+                wts[(o + on) * ostride + onext] = up ? w : (uchar)0;
+                wts[(o + op) * ostride + oprev] = up ? (uchar)0 : w;
+            }
+            continue;
+        }
         float a = (float)x0, b = (float)(x1 + 1), m = 0.5f * (a + b);
         int mid = (x0 + x1) >> 1;
         int sl = el > 0 ? 1 : (el < 0 ? -1 : 0), sr = er > 0 ? 1 : (er < 0 ? -1 : 0);
         int fl_ = (el == 1 || el == -1) ? fit_far(FPASS, line, x0, x0 - 1, sl, maxs) : -1;
         int fr_ = (er == 1 || er == -1) ? fit_far(FPASS, line, x1, x1 + 1, sr, maxs) : -1;
         int both = (sl != 0) & (sr != 0);
-        int on = line * oacross, op = (line + 1) * oacross;
         if (both & (sl != sr)) {
             // Z: least squares x = p + q h over the step midpoints; k = 1 / q
             float sh = 0.5f * (float)(sl + sr), sx = a + b, cnt = 2.0f;

@@ -139,8 +139,10 @@ def _finite(v) -> bool:
 
 
 def _same_size(r: BenchRecord, ctx: BenchContext) -> bool:
+    # speed rows on other content than the chart's frame (``extra["content"]``: noise,
+    # grain) are not settings of the chart either
     size = r.extra.get("size")
-    return not size or sorted(size) == sorted([ctx.width, ctx.height])
+    return (not size or sorted(size) == sorted([ctx.width, ctx.height])) and not r.extra.get("content")
 
 
 def chart(rows: list[BenchRecord], ctx: BenchContext, path: str | Path) -> list[Path]:

@@ -19,6 +19,7 @@ stitching refinement).
 from __future__ import annotations
 
 import json
+import time
 from pathlib import Path
 
 import numpy as np
@@ -189,6 +190,57 @@ def _time(img: np.ndarray, ctx: BenchContext, **kw) -> tuple[float, float]:
     dev_ms, _, _ = time_call(lambda: mlaa(d, **args), repeat=ctx.repeat, device=dev)
     e2e_ms, _, _ = time_call(lambda: mlaa(img, **args), repeat=max(3, ctx.repeat // 2), device=dev)
     return dev_ms, e2e_ms
+
+
+def _cpu_ms(img: np.ndarray, repeat: int, **kw) -> float:
+    """Best process CPU time of one call on a device-resident ``img`` (all threads: PoCL's
+    workers run the kernels), which other processes on a shared machine do not inflate."""
+    dev = get_device()
+    d = DeviceImage.from_numpy(img, dev)
+    best = float("inf")
+    for _ in range(repeat):
+        dev.finish()
+        t0 = time.process_time()
+        mlaa(d, **dict(DEFAULT, **kw))
+        dev.finish()
+        best = min(best, (time.process_time() - t0) * 1e3)
+    return best
+
+
+def noise_frames(w: int, h: int) -> dict[str, np.ndarray]:
+    """RGBA8 frames where edges are everywhere and no staircase is coherent: uniform noise,
+    and a horizontal ramp with Gaussian grain of sigma 6 LSB (per channel, as sensor noise
+    or a path tracer's leaves it, and the same in all channels)."""
+    rng = np.random.default_rng(1)
+    ramp = np.linspace(0, 255, w)[None, :, None]
+    alpha = np.full((h, w, 1), 255.0)
+    colour = np.clip(ramp + rng.normal(0, 6, (h, w, 3)), 0, 255)
+    mono = np.clip(ramp + rng.normal(0, 6, (h, w, 1)), 0, 255)
+    return {"uniform noise": rng.integers(0, 256, (h, w, 4), dtype=np.uint8),
+            "grain sigma 6": np.concatenate([colour, alpha], axis=2).astype(np.uint8),
+            "grey grain sigma 6": np.concatenate([mono] * 3 + [alpha], axis=2).astype(np.uint8)}
+
+
+def _speed_rows(ctx: BenchContext, rows: list[BenchRecord], img: np.ndarray, content: str | None = None,
+                rounds: int = 3) -> dict[str, tuple[float, float, float]]:
+    """Modes fit and article timed in turn on ``img`` (``rounds`` rounds, best of each: the
+    issue's bar is fit within 1.5x of article in the same run); appends a row per mode with
+    the ratios to article in ``extra`` and returns mode -> (device, end-to-end, CPU ms)."""
+    h, w = img.shape[:2]
+    best: dict[str, list[float]] = {}
+    for _ in range(rounds):
+        for m in ("article", "fit"):
+            t = (*_time(img, ctx, mode=m), _cpu_ms(img, max(3, ctx.repeat // 2), mode=m))
+            best[m] = [min(a, b) for a, b in zip(best.get(m, t), t)]
+    err = {"fit": rows[0].error, "article": rows[1].error}
+    for m in ("fit", "article"):
+        extra = {"size": [w, h], "ratio_to_article": round(best[m][0] / best["article"][0], 3),
+                 "cpu_ms": round(best[m][2], 3), "cpu_ratio_to_article": round(best[m][2] / best["article"][2], 3)}
+        if content:
+            extra["content"] = content
+        rows.append(BenchRecord("mlaa", f"{m} {content + ' ' if content else ''}@{w}x{h}", best[m][0], best[m][1],
+                                None if content else err[m], GAIN, extra=extra, higher_is_better=True))
+    return {m: tuple(v) for m, v in best.items()}
 
 
 def pan_changes(scene, size: int = 64, steps: int = 9, **kw) -> dict[str, dict[str, float]]:
@@ -387,32 +439,21 @@ def bench_mlaa(ctx: BenchContext) -> list[BenchRecord]:
                                  "the already-exact rectangle (LSB), per-category means", headline))
     ctx.notes.append(_table_note("mlaa on the held-out validation set (shapes2d.validation; no SMAA output for "
                                  "it): damage = mean RMSE on its already-exact cases", vheadline))
-    # the issue's speed bars and the cost of rows without discontinuities
-    # (fit and article timed in turn, three rounds, best of each: the issue's 1.5x bar)
+    # the issue's speed bars: fit against article in turn on the shapes frame at 720p and
+    # 1080p, and on frames with edges everywhere (noise, grain: MLAA cannot help there, and
+    # must not cost much more for it); a flat frame, rows without discontinuities
     sizes = [] if ctx.quick else [(1280, 720), (1920, 1080)]
-    for sw, sh in sizes:
-        fr = _frame(sw, sh)
-        best: dict[str, tuple[float, float]] = {}
-        for _ in range(3):
-            for m in ("article", "fit"):
-                t = _time(fr, ctx, mode=m)
-                best[m] = min(best.get(m, t), t)
-        for m, r0 in (("fit", rows[0]), ("article", rows[1])):
-            rows.append(BenchRecord("mlaa", f"{m} @{sw}x{sh}", best[m][0], best[m][1], r0.error, err_name,
-                                    extra={"size": [sw, sh], "ratio_to_article": round(best[m][0] / best["article"][0], 3)},
-                                    higher_is_better=True))
-        ctx.notes.append(f"mlaa device ms at {sw}x{sh} (best of 3 rounds in turn): fit {best['fit'][0]:.2f}, "
-                         f"article {best['article'][0]:.2f}, ratio {best['fit'][0] / best['article'][0]:.2f}")
-    # rows without a discontinuity should cost almost nothing: a flat frame, and the
-    # opposite extreme, uniform noise with edges everywhere (timings only, in extra)
-    flat = np.zeros((h, w, 4), np.uint8)
-    noise = np.random.default_rng(1).integers(0, 256, (h, w, 4), dtype=np.uint8)
-    # (uniform noise differs everywhere: every edge line spans the frame and ends on
-    # T-junctions, so it costs the scans but blends little)
-    for name, img in (("flat_frame_device_ms", flat), ("noise_frame_device_ms", noise)):
-        rows[0].extra[name] = round(_time(img, ctx)[0], 3)
+    frames = [("the shapes frame", _frame(sw, sh), None) for sw, sh in sizes]
+    frames += [(content, img, content) for content, img in noise_frames(w, h).items()]
+    for what, img, content in frames:
+        b = _speed_rows(ctx, rows, img, content)
+        ctx.notes.append(f"mlaa on {what} at {img.shape[1]}x{img.shape[0]}, device ms (best of 3 rounds in turn): "
+                         f"fit {b['fit'][0]:.2f}, article {b['article'][0]:.2f}, ratio {b['fit'][0] / b['article'][0]:.2f} "
+                         f"(process CPU ms {b['fit'][2]:.1f} / {b['article'][2]:.1f}, "
+                         f"ratio {b['fit'][2] / b['article'][2]:.2f})")
+    rows[0].extra["flat_frame_device_ms"] = round(_time(np.zeros((h, w, 4), np.uint8), ctx)[0], 3)
     ctx.notes.append(f"mlaa device ms at {w}x{h}: shapes frame {rows[0].device_ms:.2f}, flat frame "
-                     f"{rows[0].extra['flat_frame_device_ms']:.2f}, noise frame {rows[0].extra['noise_frame_device_ms']:.2f}")
+                     f"{rows[0].extra['flat_frame_device_ms']:.2f}")
     if ctx.quick:
         ctx.notes.append(f"mlaa --quick: timed on a {w}x{h} frame, quality on the small shapes set")
     _failures(ctx, size)
