@@ -287,40 +287,67 @@ GFX_INLINE float end_height(uint up, uint dn, int refine, int la, int lb, int lt
 // so dense short runs (grain) or checker cells (noise) cost a branch per word instead of
 // several per position. Words are read aligned (vload8 is a call on PoCL, see
 // docs/pocl.md#word-scan); the second row is aligned when rows are a multiple of 8.
+// The word the scan read last: its position q and its live bytes. A run found in a word
+// mostly ends in it, so the next scan goes on from the same word.
+typedef struct {
+    int q;
+    ulong live;
+    int cq;              // the position whose flags hp, vp, sp hold (q + 7 of the last full word)
+    ulong hp, vp, sp;    // there: this pass's edge, a crossing edge on either row, on both
+} ScanWord;
+
+#define SCAN_START {-16, 0ul, -16, 0ul, 0ul, 0ul}
+// the first live byte: the byte flags below its lowest set bit, counted by a multiply
+// (clz is a library call on PoCL)
+#define FIRST_BYTE(m) ((int)(((((m) & (~(m) + 1ul)) - 1ul) & 0x0101010101010101ul) * 0x0101010101010101ul >> 56))
+
 GFX_INLINE int scan_next(__global const uchar* restrict fl, int n, int nl, int along, int across,
-                         uint prim, uint cross, int line, int p, int fit) {
+                         uint prim, uint cross, int line, int p, int fit, ScanWord* w) {
     if (along == 1) {
         int base = line * across, nb = base + across;
         uint ps = prim >> 1, cs = cross >> 1;
         const ulong ones = 0x0101010101010101ul;
         int al = (across & 7) == 0;
-        int q = p - ((base + p) & 7);
-        // position q - 1 (needed only when q = p: before that, p - 1 is in the word): this
-        // pass's edge there, a crossing edge on either row, on both
-        ulong hp = 0ul, vp = 0ul, sp = 0ul;
-        if (fit && q == p && p > 0 && q + 8 < n) {
-            uint ft = fl[base + p - 1], fb = fl[nb + p - 1];
-            hp = (ft & prim) != 0u;
-            vp = ((ft | fb) & cross) != 0u;
-            sp = (ft & fb & cross) != 0u;
+        int q;
+        ulong keep = ~0ul, inside = ~0ul;
+        if (p >= w->q && p < w->q + 8) {
+            ulong live = w->live & (~0ul << (8 * (p - w->q)));
+            if (live) return w->q + FIRST_BYTE(live);
+            q = w->q + 8;
+        } else {
+            // the word holding p, positions before p masked off (and bytes before the row's start)
+            q = p - ((base + p) & 7);
+            keep = ~0ul << (8 * (p - q));
+            inside = q < 0 ? ~0ul << (8 * -q) : ~0ul;
         }
-        ulong keep = ~0ul << (8 * (p - q)), inside = q < 0 ? ~0ul << (8 * -q) : ~0ul;
         while (q + 8 < n) {  // (the crossing edges at q + 7 need q + 8 < n)
             ulong t = *(__global const ulong*)(fl + base + q);
-            ulong hb = (t >> ps) & ones & inside, live = hb & keep;
-            if (fit) {
+            ulong live = (t >> ps) & ones & inside;
+            if (fit && live) {
+                // checker cells and lone one-pixel runs from both rows' crossing edges;
+                // position q - 1 from the last word (or read as bytes), q + 8 as a byte
                 ulong b = al ? *(__global const ulong*)(fl + nb + q) : as_ulong(vload8(0, fl + nb + q));
                 ulong vt = (t >> cs) & ones & inside, vb = (b >> cs) & ones & inside;
+                if (w->cq != q - 1) {
+                    uint ft = q > 0 ? fl[base + q - 1] : 0u, fb = q > 0 ? fl[nb + q - 1] : 0u;
+                    w->hp = (ft & prim) != 0u;
+                    w->vp = ((ft | fb) & cross) != 0u;
+                    w->sp = (ft & fb & cross) != 0u;
+                }
                 ulong s = vt & vb, v = vt | vb;
-                ulong hn = (hb >> 8) | ((ulong)((fl[base + q + 8] & prim) != 0u) << 56);
-                ulong checker = s & ((s << 8) | sp);
-                ulong lone = ~((hb << 8) | hp) & ~hn & ~(v | (v << 8) | vp);
+                ulong hn = (live >> 8) | ((ulong)((fl[base + q + 8] & prim) != 0u) << 56);
+                ulong checker = s & ((s << 8) | w->sp);
+                ulong lone = ~((live << 8) | w->hp) & ~hn & ~(v | (v << 8) | w->vp);
+                w->cq = q + 7;
+                w->hp = live >> 56;
+                w->vp = v >> 56;
+                w->sp = s >> 56;
                 live &= ~(checker | lone);
-                hp = hb >> 56; vp = v >> 56; sp = s >> 56;
             }
-            // the first live byte: the byte flags below its lowest set bit, counted by a
-            // multiply (clz is a library call on PoCL)
-            if (live) return q + (int)((((live & (~live + 1ul)) - 1ul) & ones) * ones >> 56);
+            w->q = q;
+            w->live = live;
+            live &= keep;
+            if (live) return q + FIRST_BYTE(live);
             keep = inside = ~0ul;
             q += 8;
         }
@@ -354,7 +381,8 @@ __kernel void mlaa_weights(__global const uchar* restrict fl, __global const uch
     GFX_GUARD(line, nl - 1);
     int base = line * across, nbase = base + across;
     int p = 0;
-    while ((p = scan_next(fl, n, nl, along, across, prim, cross, line, p, 0)) < n) {
+    ScanWord sw = SCAN_START;
+    while ((p = scan_next(fl, n, nl, along, across, prim, cross, line, p, 0, &sw)) < n) {
         int x0 = p;
         while (p < n && (fl[base + p * along] & prim)) p++;
         int x1 = p - 1;
@@ -500,7 +528,8 @@ __kernel void mlaa_weights_fit(__global const uchar* restrict fl, __global const
     GFX_GUARD(line, nl - 1);
     int base = line * across;
     int p = 0;
-    while ((p = scan_next(fl, n, nl, along, across, prim, cross, line, p, 1)) < n) {
+    ScanWord sw = SCAN_START;
+    while ((p = scan_next(fl, n, nl, along, across, prim, cross, line, p, 1, &sw)) < n) {
         int x0 = p;
         while (p + 1 < n && (fl[base + (p + 1) * along] & prim) && !SPLIT_IN(line, p)) p++;
         int x1 = p;
