@@ -426,7 +426,7 @@ __kernel void mlaa_weights(__global const uchar* restrict fl, __global const uch
 // (fit_heights in gpgpu_fx/reference/mlaa.py) spells out: runs split at X junctions (both
 // rows cross), whose thin diagonal is followed as a line; a step whose crossing edge goes
 // on past it is a corner and stays sharp (Jimenez et al. 2012 detect corners the same
-// way); Z shapes take the least-squares line through up to four step midpoints (their
+// way); checker cells stay as they are; Z shapes take the least-squares line through up to four step midpoints (their
 // own two and the neighbouring stairs' far ones), L and U shapes the slope of the stair
 // beyond each step.
 #define FARGS __global const uchar* restrict fl, __global const uchar* restrict lu, int n, int nl, \
@@ -466,9 +466,11 @@ GFX_INLINE int fit_end(FARGS, int line, int xi, int xb) {
     int r = line - sg;  // the line the stair beyond lies on (line + 1 always exists)
     if (r < 0 || !(fl[xb * along + r * across] & prim)) {
         // no stair beyond the step: a corner where the crossing edge goes on past it
-        // (Jimenez et al. 2012 detect corners the same way), else a bump
-        int rc = sg > 0 ? line - 1 : line + 2;
-        return (rc >= 0 && rc < nl && (fl[c * along + rc * across] & cross)) ? 0 : 2 * sg;
+        // (Jimenez et al. 2012 detect corners by the same continuation), unless it stops
+        // one pixel further with a stair going on beyond it there (a staircase with
+        // two-pixel risers: near 45 degrees, on curves), else a bump
+        int r1 = sg > 0 ? line - 1 : line + 2, r2 = sg > 0 ? line - 2 : line + 3;
+        return (FVF(r1, c) & (FVF(r2, c) | !FHF(line - 2 * sg, xb))) ? 0 : 2 * sg;
     }
     return sg;
 }

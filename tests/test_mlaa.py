@@ -560,6 +560,21 @@ def test_fit_45_degree_staircase_takes_one_eighth():
     assert (gpgpu_fx.mlaa(img, mode="article")[5:20, 2:18, 0].astype(int) - img[5:20, 2:18, 0]).max() == 64
 
 
+def test_fit_two_pixel_risers_are_stairs_not_corners():
+    # an edge at 45 degrees drawn in 2 px steps (as curves and edges near 45 degrees alias):
+    # at each step the crossing edge goes on one pixel and a stair follows there, so the
+    # steps are a staircase and blended (the corner rule kept all of them sharp before);
+    # 2 px strokes on the grid, where nothing follows, keep their corners (validation's
+    # "strokes on the grid, 2 px", asserted unchanged above)
+    top = [4 + 2 * (x // 2) for x in range(20)]
+    img = profile_image(top, h=30)
+    d = gpgpu_fx.mlaa(img)[..., 0].astype(int) - img[..., 0]
+    diag = np.array([d[4 + i, 1 + i] for i in range(16)])
+    assert (diag != 0).all()
+    assert (diag[::2] < 0).all() and (diag[1::2] > 0).all()  # light side darkens, dark side lightens
+    assert d.sum() == 0 and (d != 0).sum() == 18
+
+
 @pytest.mark.parametrize("angle", [3.0, 7.0, 45.0, 80.0])
 def test_fit_follows_thin_lines(angle):
     # a 1 px line: its two edges are adjacent and its stairs meet at X junctions; the

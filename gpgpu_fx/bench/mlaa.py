@@ -230,7 +230,7 @@ def _speed_rows(ctx: BenchContext, rows: list[BenchRecord], img: np.ndarray, con
     best: dict[str, list[float]] = {}
     for _ in range(rounds):
         for m in ("article", "fit"):
-            t = (*_time(img, ctx, mode=m), _cpu_ms(img, max(3, ctx.repeat // 2), mode=m))
+            t = (*_time(img, ctx, mode=m), _cpu_ms(img, ctx.repeat, mode=m))
             best[m] = [min(a, b) for a, b in zip(best.get(m, t), t)]
     err = {"fit": rows[0].error, "article": rows[1].error}
     for m in ("fit", "article"):
@@ -445,9 +445,10 @@ def bench_mlaa(ctx: BenchContext) -> list[BenchRecord]:
     sizes = [] if ctx.quick else [(1280, 720), (1920, 1080)]
     frames = [("the shapes frame", _frame(sw, sh), None) for sw, sh in sizes]
     frames += [(content, img, content) for content, img in noise_frames(w, h).items()]
+    rounds = 3 if ctx.quick else 5
     for what, img, content in frames:
-        b = _speed_rows(ctx, rows, img, content)
-        ctx.notes.append(f"mlaa on {what} at {img.shape[1]}x{img.shape[0]}, device ms (best of 3 rounds in turn): "
+        b = _speed_rows(ctx, rows, img, content, rounds)
+        ctx.notes.append(f"mlaa on {what} at {img.shape[1]}x{img.shape[0]}, device ms (best of {rounds} rounds in turn): "
                          f"fit {b['fit'][0]:.2f}, article {b['article'][0]:.2f}, ratio {b['fit'][0] / b['article'][0]:.2f} "
                          f"(process CPU ms {b['fit'][2]:.1f} / {b['article'][2]:.1f}, "
                          f"ratio {b['fit'][2] / b['article'][2]:.2f})")

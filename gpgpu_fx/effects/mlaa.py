@@ -238,8 +238,8 @@ def mlaa(
     ``mode="fit"`` (the default) adds what the article lacks: runs split at X junctions
     whose one-pixel-thick diagonal is followed as a line (thin lines and 45 degree
     staircases), sharp corners where a crossing edge goes on past a step (on-grid
-    geometry and text stay exact), staircase lines fitted through up to four step
-    midpoints, and one blending direction per pixel. ``mode="article"`` is the article's
+    geometry and text stay exact; staircases with two-pixel risers are not corners), staircase lines fitted through up to four
+    step midpoints, and one blending direction per pixel. ``mode="article"`` is the article's
     algorithm as it was first implemented here.
 
     Parameters

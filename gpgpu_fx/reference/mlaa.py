@@ -191,8 +191,11 @@ class _Lines:
             return 0
         if not self.hf(line - sg, xb):
             # no run beyond the step: a corner where the crossing edge goes on past it
-            # (Jimenez et al. 2012 detect corners the same way), else a bump
-            if self.vf(line - 1 if sg > 0 else line + 2, c):
+            # (Jimenez et al. 2012 detect corners by the same continuation), unless it
+            # stops one pixel further with a stair going on beyond it there (a staircase
+            # with two-pixel risers: near 45 degrees, on curves), else a bump
+            r1, r2 = (line - 1, line - 2) if sg > 0 else (line + 2, line + 3)
+            if self.vf(r1, c) and (self.vf(r2, c) or not self.hf(line - 2 * sg, xb)):
                 return 0
             return 2 * sg
         return sg

@@ -45,6 +45,19 @@ def disc(radius: float, cx: float, cy: float) -> Inside:
     return lambda x, y: (x - cx) ** 2 + (y - cy) ** 2 < radius * radius
 
 
+def ellipse(a: float, b: float, angle_deg: float, cx: float, cy: float) -> Inside:
+    """Ellipse with semi-axes a (along angle_deg) and b, centred at (cx, cy)."""
+    t = np.deg2rad(angle_deg)
+    ct, st = np.cos(t), np.sin(t)
+
+    def f(x, y):
+        u = (x - cx) * ct + (y - cy) * st
+        v = -(x - cx) * st + (y - cy) * ct
+        return (u / a) ** 2 + (v / b) ** 2 <= 1.0
+
+    return f
+
+
 def line(width: float, angle_deg: float, cx: float, cy: float, length: float) -> Inside:
     """A thin bar ``width`` wide and ``length`` long centred on (cx, cy)."""
     t = np.radians(angle_deg)
@@ -211,10 +224,10 @@ VALIDATION_COLORS = (((250, 250, 250), (10, 10, 10)), ((200, 30, 30), (235, 235,
 
 def validation(size: int = 96) -> list[ShapeScene]:
     """A held-out set for MLAA, built from other shapes than :func:`shapes`: half-planes
-    and 1 px lines at other angles, other colours, circles off-centre, rotated and on-grid
-    rectangles, clipped shapes, blocky glyphs (on the grid, where any change is damage,
-    and rotated), crossing lines and a checkerboard. Kinds: wedge, circle, line, crossing,
-    corner, glyph, exact (aliased equals truth)."""
+    and 1 px lines at other angles, other colours, circles of other radii and centres,
+    ellipses, rotated and on-grid rectangles, clipped shapes, blocky glyphs (on the grid,
+    where any change is damage, and rotated), crossing lines and a checkerboard. Kinds:
+    wedge, circle, ellipse, line, crossing, corner, glyph, exact (aliased equals truth)."""
     c = size / 2 + 0.213
     cols = VALIDATION_COLORS
     out = []
@@ -226,6 +239,10 @@ def validation(size: int = 96) -> list[ShapeScene]:
         add(f"half-plane {a:g} deg", half_plane(a, c, c - 0.17), "wedge", k)
     for k, r in enumerate((4.5, 9.0, 18.0, 33.0)):
         add(f"circle r={r:g}", disc(r, c + 0.31, c + 0.44), "circle", k + 1)
+    for k, (r, dx, dy) in enumerate(((2.5, -0.37, 0.12), (7.5, 0.08, -0.29), (14.0, -0.45, -0.06), (28.0, 0.21, 0.37))):
+        add(f"circle r={r:g} at +({dx:g}, {dy:g})", disc(r, c + dx, c + dy), "circle", k + 2)
+    for k, (a, b, ang) in enumerate(((38.0, 14.0, 20.0), (22.0, 9.0, 65.0), (11.0, 5.5, 0.0), (30.0, 25.0, 40.0))):
+        add(f"ellipse {a:g}x{b:g} at {ang:g} deg", ellipse(a, b, ang, c - 0.13, c + 0.27), "ellipse", k)
     for k, (wd, a) in enumerate(((1.0, 3.0), (1.0, 15.0), (1.0, 40.0), (1.0, 50.0), (1.0, 80.0),
                                  (0.75, 20.0), (1.25, 50.0), (3.0, 22.0))):
         add(f"line {wd:g}px {a:g} deg", line(wd, a, c, c, 0.8 * size), "line", k + 2)
@@ -250,6 +267,11 @@ def validation(size: int = 96) -> list[ShapeScene]:
                                         polygon([(60, 55), (60, 58), (90, 58), (90, 55)]),
                                         polygon([(20, 60), (20, 90), (21, 90), (21, 60)])), "exact", 0)
     add("checkerboard 8 px", lambda x, y: ((np.floor(x / 8) + np.floor(y / 8)) % 2) == 0, "exact", 1)
+    add("strokes on the grid, 2 px", union(polygon([(12, 12), (12, 14), (60, 14), (60, 12)]),
+                                           polygon([(12, 14), (12, 50), (14, 50), (14, 14)]),
+                                           polygon([(30, 30), (30, 32), (32, 32), (32, 30)]),
+                                           polygon([(70, 20), (70, 80), (72, 80), (72, 20)]),
+                                           polygon([(40, 70), (40, 72), (64, 72), (64, 70)])), "exact", 2)
     return out
 
 
