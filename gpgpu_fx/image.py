@@ -2,19 +2,40 @@
 
 A :class:`DeviceImage` is a row-major ``H x W`` or ``H x W x C`` array in an OpenCL
 buffer. Effects take numpy arrays (and return numpy) or DeviceImages (and return
-DeviceImages without a host round trip); :func:`to_device` and :func:`EffectIO` make that
-one line in each effect.
+DeviceImages without a host round trip); :class:`EffectIO` makes that one line in each
+effect.
+
+Every registered effect is called through :func:`effect_call` (the registry wraps it
+once), which does for all of them what no effect repeats:
+
+- **metadata**: an input with ``.meta`` (an :class:`~gpgpu_fx.io.Image` from
+  ``read_image``, or a DeviceImage uploaded from one) gives outputs with the same
+  ``.meta`` (windows, part, view, attributes, colour space), channel names adjusted
+  when the channel count changes;
+- **half float**: a float16 input (numpy or DeviceImage) of an effect whose kernels read
+  float32 only is widened (on the device for a DeviceImage: ``vload_half``), and its
+  float32 outputs are narrowed back (``vstore_half``): half in, half out;
+- **float64** numpy input is rounded to float32 (the kernels compute in float32; results
+  are float32);
+- **pyopencl.array.Array** input is taken as a DeviceImage without a copy (same
+  context) and outputs come back as ``pyopencl.array.Array``;
+- **empty arrays** (a zero in the shape) are refused with a one-line UsageError.
 """
 
 from __future__ import annotations
 
+import functools
+import inspect
 import weakref
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
 from .errors import UsageError
-from .runtime import Device, cl, get_device
+from .runtime import Device, chunk_grid, cl, get_device
+
+_CONVERT = {(np.dtype(np.float16), np.dtype(np.float32)): "half_to_float",
+            (np.dtype(np.float32), np.dtype(np.float16)): "float_to_half"}
 
 _ALIGN = 4096  # page alignment lets PoCL use a host pointer without copying
 
@@ -45,17 +66,21 @@ class DeviceImage:
     host
         A numpy array the buffer aliases (zero-copy on CPU devices), if any.
     meta
-        Free-form metadata carried along (I/O spec, channel names).
+        The :class:`~gpgpu_fx.io.ImageMeta` of the file the pixels came from (windows,
+        channel names, attributes), or None; effects pass it on to their outputs and
+        :meth:`to_numpy` returns an :class:`~gpgpu_fx.io.Image` carrying it.
     """
 
     def __init__(self, shape, dtype, device: Device | None = None, buffer=None, host=None, meta=None):
         self.shape = tuple(int(s) for s in shape)
         if len(self.shape) not in (2, 3):
             raise UsageError(f"images are H x W or H x W x C, got shape {self.shape}")
+        if min(self.shape) <= 0:
+            raise UsageError(f"cannot hold an empty image (shape {self.shape})")
         self.dtype = np.dtype(dtype)
         self.device = device or get_device()
         self.host = host
-        self.meta = dict(meta or {})
+        self.meta = meta
         if buffer is None:
             self.buffer = self.device.alloc(self.nbytes)
             self._finalizer = weakref.finalize(
@@ -108,34 +133,98 @@ class DeviceImage:
         without a copy (``zero_copy=None`` decides by itself); the array must then stay
         unchanged while the image is in use."""
         device = device or get_device()
+        meta = _meta_of(arr)
         arr = np.asarray(arr)
         if arr.ndim not in (2, 3):
             raise UsageError(f"images are H x W or H x W x C arrays, got shape {arr.shape}")
+        if arr.size == 0:
+            raise UsageError(f"cannot upload an empty image (shape {arr.shape})")
         if zero_copy is None:
             # numpy gives 16-byte alignment; PoCL uses such a pointer in place (measured: no copy)
             zero_copy = device.is_cpu and arr.flags.c_contiguous and arr.ctypes.data % 16 == 0 and arr.nbytes > 0
         if zero_copy:
             buf = cl.Buffer(device.context, cl.mem_flags.READ_ONLY | cl.mem_flags.USE_HOST_PTR, hostbuf=arr)
-            return cls(arr.shape, arr.dtype, device, buffer=buf, host=arr)
+            return cls(arr.shape, arr.dtype, device, buffer=buf, host=arr, meta=meta)
         arr = np.ascontiguousarray(arr)
-        img = cls(arr.shape, arr.dtype, device)
+        img = cls(arr.shape, arr.dtype, device, meta=meta)
         cl.enqueue_copy(device.queue, img.buffer, arr, is_blocking=False)
         img._keepalive = arr  # the non-blocking copy reads it later
         return img
 
+    @classmethod
+    def from_cl_array(cls, arr, device: Device | None = None) -> "DeviceImage":
+        """A ``pyopencl.array.Array`` as a DeviceImage: its buffer, without a copy, when it
+        is C-contiguous, starts at offset 0 and lives in ``device``'s context; otherwise
+        copied (through the host when the context differs)."""
+        device = device or get_device()
+        shape = tuple(arr.shape)
+        if len(shape) not in (2, 3):
+            raise UsageError(f"images are H x W or H x W x C arrays, got shape {shape}")
+        if min(shape) <= 0:
+            raise UsageError(f"cannot take an empty image (shape {shape})")
+        same = arr.context.int_ptr == device.context.int_ptr
+        if same and arr.flags.c_contiguous and arr.offset == 0:
+            img = cls(shape, arr.dtype, device, buffer=arr.base_data)
+            img._keepalive = arr
+            return img
+        if same and arr.flags.c_contiguous:
+            img = cls(shape, arr.dtype, device)
+            cl.enqueue_copy(device.queue, img.buffer, arr.base_data, src_offset=arr.offset,
+                            byte_count=img.nbytes)
+            return img
+        return cls.from_numpy(np.ascontiguousarray(arr.get()), device, zero_copy=False)
+
+    def to_cl_array(self):
+        """This image as a ``pyopencl.array.Array`` on the same buffer (no copy); the
+        buffer leaves the pool and lives as long as the array."""
+        import pyopencl.array as cla
+
+        if self._finalizer is not None and self._finalizer.alive:
+            self._finalizer.detach()
+            self.device.disown(self.nbytes)
+        return cla.Array(self.device.queue, self.shape, self.dtype, data=self.buffer)
+
     def to_numpy(self) -> np.ndarray:
-        """Download (waits for the queue)."""
+        """Download (waits for the queue; Ctrl-C is honoured while it waits). With
+        ``meta`` set, an :class:`~gpgpu_fx.io.Image` carrying it."""
         if self.host is not None and self.device.is_cpu:
             # Mapping a USE_HOST_PTR buffer makes the host copy coherent without a memcpy.
             mapped, evt = cl.enqueue_map_buffer(
-                self.device.queue, self.buffer, cl.map_flags.READ, 0, self.shape, self.dtype
-            )
-            evt.wait()
+                self.device.queue, self.buffer, cl.map_flags.READ, 0, self.shape, self.dtype,
+                is_blocking=False)
+            self.device.wait(evt)
             out = self.host if mapped.ctypes.data == self.host.ctypes.data else mapped.copy()
             mapped.base.release(self.device.queue)
-            return out
-        out = np.empty(self.shape, self.dtype)
-        cl.enqueue_copy(self.device.queue, out, self.buffer)
+        else:
+            out = np.empty(self.shape, self.dtype)
+            self.device.wait(cl.enqueue_copy(self.device.queue, out, self.buffer, is_blocking=False))
+        if self.meta is not None:
+            from .io import Image
+
+            return Image(out, self.meta)
+        return out
+
+    def __array__(self, dtype=None, copy=None):
+        """``np.asarray(img)`` downloads it (numpy's array protocol)."""
+        out = np.asarray(self.to_numpy())
+        return out if dtype is None else out.astype(dtype)
+
+    def astype(self, dtype) -> "DeviceImage":
+        """This image converted on the device: float16 <-> float32 (``vload_half`` /
+        ``vstore_half``, round to nearest even). The same dtype returns ``self``."""
+        dtype = np.dtype(dtype)
+        if dtype == self.dtype:
+            return self
+        name = _CONVERT.get((self.dtype, dtype))
+        if name is None:
+            raise UsageError(f"no device conversion from {self.dtype} to {dtype}; "
+                             "convert on the host (to_numpy().astype(...))")
+        out = DeviceImage.empty(self.shape, dtype, self.device)
+        out.meta = self.meta
+        n = int(np.prod(self.shape))
+        gsz, lsz, chunk = chunk_grid(n, self.device)
+        self.device.launch(self.device.kernel("convert.cl", name), gsz, lsz, self.buffer,
+                           out.buffer, np.int32(n), np.int32(chunk), label=name)
         return out
 
     def release(self) -> None:
@@ -180,12 +269,137 @@ def _on_device(img: Any, device: Device | None, name: str) -> DeviceImage:
     """``img`` as a DeviceImage (uploaded when it is an array), with a named shape error."""
     if isinstance(img, DeviceImage):
         return img
+    if _is_cl_array(img):
+        return DeviceImage.from_cl_array(img, device)
     arr = np.asarray(img)
     if arr.ndim not in (2, 3):
         raise UsageError(f"{name} must be H x W or H x W x C, got shape {arr.shape}")
-    return DeviceImage.from_numpy(arr, device)
+    if arr.size == 0:
+        raise UsageError(f"{name} is empty (shape {arr.shape})")
+    return DeviceImage.from_numpy(img if _meta_of(img) is not None else arr, device)
 
 
 def as_numpy(img: Any) -> np.ndarray:
-    """numpy view of an array or a DeviceImage (downloads the latter)."""
-    return img.to_numpy() if isinstance(img, DeviceImage) else np.asarray(img)
+    """numpy view of an array or a DeviceImage (downloads the latter; an Image keeps
+    its ``.meta``)."""
+    if isinstance(img, DeviceImage):
+        return img.to_numpy()
+    if _is_cl_array(img):
+        return img.get()
+    return img if isinstance(img, np.ndarray) else np.asarray(img)
+
+
+def _is_cl_array(obj: Any) -> bool:
+    return type(obj).__module__.startswith("pyopencl") and hasattr(obj, "base_data")
+
+
+def _meta_of(obj: Any):
+    """The ImageMeta an array or DeviceImage carries, or None."""
+    from .io import ImageMeta
+
+    m = getattr(obj, "meta", None)
+    return m if isinstance(m, ImageMeta) else None
+
+
+# -- the boundary every registered effect is called through -----------------------------
+
+class _Boundary:
+    """One effect call's input normalisation and output finishing (see module docs)."""
+
+    def __init__(self, reads_half: bool):
+        self.reads_half = reads_half
+        self.meta = None
+        self.half = False
+        self.cl_out = False
+        self.primary_seen = False
+        self.temps: list[DeviceImage] = []
+        self.given: set[int] = set()
+
+    def take(self, v: Any, name: str) -> Any:
+        primary = not self.primary_seen
+        self.primary_seen = True
+        if _is_cl_array(v):
+            v = DeviceImage.from_cl_array(v)
+            self.cl_out |= primary
+        if self.meta is None:
+            self.meta = _meta_of(v)
+        if isinstance(v, DeviceImage):
+            self.given.add(id(v))
+            if v.dtype == np.float16 and not self.reads_half:
+                self.half |= primary
+                w = v.astype(np.float32)
+                self.temps.append(w)
+                return w
+            return v
+        if isinstance(v, (np.ndarray, list, tuple)) or hasattr(v, "__array__"):
+            a = np.asarray(v)
+            if a.dtype.kind in "fiub" and a.ndim in (2, 3) and a.size == 0:
+                raise UsageError(f"{name} is empty (shape {a.shape}); give an image with pixels")
+            if a.dtype == np.float64:
+                return a.astype(np.float32)
+            if a.dtype == np.float16 and not self.reads_half:
+                self.half |= primary
+                return a.astype(np.float32)
+            return a
+        return v
+
+    def give(self, res: Any) -> Any:
+        if isinstance(res, tuple):
+            return tuple(self._finish(r) for r in res)
+        return self._finish(res)
+
+    def _finish(self, r: Any) -> Any:
+        from .io import Image, default_channel_names
+
+        if isinstance(r, DeviceImage):
+            if self.half and r.dtype == np.float32:
+                h = r.astype(np.float16)
+                if id(r) not in self.given and all(r is not t for t in self.temps):
+                    self.temps.append(r)  # the float32 result goes back to the pool
+                r = h
+            if self.meta is not None and id(r) not in self.given:
+                r.meta = _adapted(self.meta, r.channels, default_channel_names)
+            return r.to_cl_array() if self.cl_out else r
+        if isinstance(r, np.ndarray) and r.ndim in (2, 3):
+            if self.half and r.dtype == np.float32:
+                r = r.astype(np.float16)
+            if self.meta is not None:
+                n = 1 if r.ndim == 2 else r.shape[2]
+                return Image(r, _adapted(self.meta, n, default_channel_names))
+        return r
+
+    def release(self) -> None:
+        for t in self.temps:
+            t.release()
+        self.temps.clear()
+
+
+def _adapted(meta, n: int, defaults):
+    """``meta`` for an output of ``n`` channels (its names kept when the count matches)."""
+    return meta.with_channels(meta.channels if len(meta.channels) == n else defaults(n))
+
+
+def effect_call(func: Callable, image_params: tuple[str, ...], reads_half: bool = False) -> Callable:
+    """``func`` called through the shared effect boundary (module docs): metadata passed
+    on, half widened and narrowed back unless ``reads_half``, float64 and pyopencl arrays
+    taken, empty images refused. The registry wraps every effect with it once."""
+    sig = inspect.signature(func)
+
+    @functools.wraps(func)
+    def call(*args, **kwargs):
+        try:
+            bound = sig.bind(*args, **kwargs)
+        except TypeError:
+            return func(*args, **kwargs)  # Python's own message for a wrong call
+        b = _Boundary(reads_half)
+        for name in image_params:
+            v = bound.arguments.get(name)
+            if v is not None:
+                bound.arguments[name] = b.take(v, name)
+        try:
+            return b.give(func(*bound.args, **bound.kwargs))
+        finally:
+            b.release()
+
+    call.__gfx_boundary__ = True
+    return call

@@ -93,8 +93,11 @@ def register(
     outputs: tuple[str, ...] = ("image",),
     optional_inputs: tuple[str, ...] = (),
     pointwise: bool = False,
+    reads_half: bool = False,
 ) -> Callable:
-    """Decorator: register ``func`` as effect ``name``.
+    """Decorator: register ``func`` as effect ``name``; returns ``func`` called through
+    the shared effect boundary (:func:`gpgpu_fx.image.effect_call`: metadata passed on,
+    half widened and narrowed, float64 and pyopencl arrays taken, empty images refused).
 
     Parameters
     ----------
@@ -107,9 +110,15 @@ def register(
         (``depth`` of MLAA, ``back_position`` of SSAO).
     pointwise
         True when each output pixel depends only on the same input pixel (fusable).
+    reads_half
+        True when the effect's kernels read and write float16 themselves; otherwise
+        half inputs are widened to float32 on the device and float32 outputs narrowed
+        back, so every effect takes half images.
     """
 
     def deco(func: Callable) -> Callable:
+        from .image import effect_call
+
         sig = inspect.signature(func)
         params = {
             k: p
@@ -118,9 +127,10 @@ def register(
             and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)
         }
         doc = (inspect.getdoc(func) or "").split("\n\n")[0]
-        _REGISTRY[name] = EffectSpec(name, func, tuple(inputs), tuple(outputs), params,
+        wrapped = effect_call(func, tuple(inputs) + tuple(optional_inputs), reads_half)
+        _REGISTRY[name] = EffectSpec(name, wrapped, tuple(inputs), tuple(outputs), params,
                                      tuple(optional_inputs), pointwise, doc)
-        return func
+        return wrapped
 
     return deco
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import os
 import threading
+import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from importlib import resources
@@ -128,6 +129,11 @@ def default_index() -> int | None:
         return _pick(os.environ.get(ENV_VAR))[0].index
     except NoDeviceError:
         return None
+
+
+# work units (the caller's estimate, e.g. pixels x points tested) one slice of
+# Device.launch_sliced holds: a fraction of a second on a CPU device
+SLICE_WORK = 2**27
 
 
 @dataclass
@@ -240,6 +246,63 @@ class Device:
             rec.append((label or kernel.function_name, evt))
         return evt
 
+    def launch_sliced(
+        self,
+        kernel: "cl.Kernel",
+        global_size: Sequence[int],
+        local_size: Sequence[int] | None,
+        *args,
+        work: float,
+        label: str | None = None,
+    ) -> list:
+        """:meth:`launch` split into slices along the last axis of ``global_size``.
+
+        ``work`` is the caller's estimate of the launch's cost (for example pixels times
+        points tested); a launch of at most :data:`SLICE_WORK` is one plain launch. A
+        longer one is enqueued slice by slice with global offsets (the kernel must use
+        ``get_global_id`` and guard with its true sizes, as every kernel here does),
+        waiting for the slice before the last, so at most two are queued: Ctrl-C or a
+        signal stops it within about a slice instead of after the whole launch. Returns
+        the slices' events.
+        """
+        gs = [int(g) for g in global_size]
+        ls = [int(l) for l in local_size] if local_size is not None else [1] * len(gs)
+        steps = -(-gs[-1] // ls[-1])  # local-size steps along the sliced axis
+        n = min(steps, max(1, int(-(-float(work) // SLICE_WORK))))
+        if n <= 1:
+            return [self.launch(kernel, global_size, local_size, *args, label=label)]
+        per = -(-steps // n) * ls[-1]
+        events: list = []
+        with self._lock:
+            kernel.set_args(*args)
+        for start in range(0, gs[-1], per):
+            size = [*gs[:-1], min(per, gs[-1] - start)]
+            size = [-(-g // l) * l for g, l in zip(size, ls)]
+            offset = [0] * (len(gs) - 1) + [start]
+            with self._lock:
+                evt = cl.enqueue_nd_range_kernel(self.queue, kernel, size,
+                                                 ls if local_size is not None else None,
+                                                 global_work_offset=offset)
+            for rec in self._recorders:
+                rec.append((label or kernel.function_name, evt))
+            if events:
+                self.wait(events[-1])
+            events.append(evt)
+        return events
+
+    def wait(self, event: "cl.Event") -> None:
+        """Wait for ``event``. In the main thread it waits in short sleeps, so signal
+        handlers run meanwhile (Ctrl-C, SIGTERM are honoured while a kernel runs)."""
+        if threading.current_thread() is not threading.main_thread():
+            event.wait()
+            return
+        self.queue.flush()
+        delay = 2e-5
+        while event.command_execution_status > 0:  # CL_COMPLETE is 0, errors are negative
+            time.sleep(delay)
+            delay = min(delay * 2, 0.01)
+        event.wait()  # raises for a failed command
+
     @contextmanager
     def record(self) -> Iterator[list]:
         """Collect ``(label, event)`` for every kernel launched inside the block."""
@@ -274,6 +337,12 @@ class Device:
         with self._lock:
             self.pool.in_use -= max(int(nbytes), 1)
             self.pool.free.setdefault(max(int(nbytes), 1), []).append(buf)
+
+    def disown(self, nbytes: int) -> None:
+        """A pooled buffer of ``nbytes`` leaves the pool for good (it is freed when its
+        last holder, e.g. a ``pyopencl.array.Array``, goes)."""
+        with self._lock:
+            self.pool.in_use -= max(int(nbytes), 1)
 
     def fill_zero(self, buf: "cl.Buffer", nbytes: int) -> "cl.Event":
         return cl.enqueue_fill_buffer(self.queue, buf, np.uint8(0), 0, int(nbytes))

@@ -19,7 +19,7 @@ _FLOAT_TYPES = {
 }
 
 
-@register("grayscale", pointwise=True)
+@register("grayscale", pointwise=True, reads_half=True)
 def grayscale(
     image,
     method: Literal["seed", "rec709", "rec601"] = "seed",
