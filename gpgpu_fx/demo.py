@@ -145,7 +145,7 @@ def run_demo(out_dir: str | Path = "gpgpu-fx-demo", bench: bool = True,
     for k in range(1, SEQUENCE + 1):  # a camera move the batch runner can chew on
         sk, ck = _scene(k)
         write_parts(out / "seq" / f"gbuffer.{k:04d}.exr", _gbuffer_parts(sk, ck, _beauty(sk, ck)))
-    res.images["sequence"] = out / "seq" / "gbuffer.####.exr"
+    res.images["sequence"] = out / "seq" / "gbuffer.#.exr"
 
     step("running the SSAO + composite + MLAA pipeline")
     pipe_file = resources.files("gpgpu_fx.samples") / "pipelines" / "ssao_composite_mlaa.toml"

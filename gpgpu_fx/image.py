@@ -340,7 +340,7 @@ class _Boundary:
             if a.dtype == np.float16 and not self.reads_half:
                 self.half |= primary
                 return a.astype(np.float32)
-            return a
+            return v if isinstance(v, np.ndarray) else a  # an Image keeps its .meta
         return v
 
     def give(self, res: Any) -> Any:
@@ -398,8 +398,18 @@ def effect_call(func: Callable, image_params: tuple[str, ...], reads_half: bool 
                 bound.arguments[name] = b.take(v, name)
         try:
             return b.give(func(*bound.args, **bound.kwargs))
+        except OverflowError as exc:  # an integer that does not fit the kernel's type
+            raise UsageError(_overflow(func.__name__, bound.arguments, exc)) from None
         finally:
             b.release()
 
     call.__gfx_boundary__ = True
     return call
+
+
+def _overflow(name: str, arguments: dict, exc: OverflowError) -> str:
+    """One line naming the integer parameters that are out of range."""
+    odd = [f"{k}={v}" for k, v in arguments.items()
+           if isinstance(v, (int, np.integer)) and not isinstance(v, bool) and not 0 <= v < 2**31]
+    what = (", ".join(odd) + (" is" if len(odd) == 1 else " are")) if odd else "a parameter is"
+    return f"{name}: {what} out of range ({exc}); give a value from 0 to 2^31 - 1"

@@ -146,6 +146,31 @@ class FileInfo:
         return [c for p in self.parts for c in p.channels]
 
 
+def is_linear(meta: "ImageMeta | None", dtype=None) -> bool:
+    """Whether pixels are scene-linear: by their ``oiio:ColorSpace`` tag (OpenColorIO's
+    answer), else by their file (an untagged EXR or HDR is linear, PNG/JPEG/TIFF display-
+    referred), else by ``dtype`` (float linear, integers display-referred)."""
+    cs = meta.colorspace if meta is not None else None
+    if cs:
+        try:
+            return bool(_color_config().isColorSpaceLinear(cs))
+        except Exception:  # noqa: BLE001 - an unknown name: fall back to the file
+            pass
+    if meta is not None and meta.file_format:
+        return meta.file_format in ("openexr", "hdr")
+    return dtype is not None and np.dtype(dtype).kind == "f"
+
+
+_CONFIG = None
+
+
+def _color_config():
+    global _CONFIG
+    if _CONFIG is None:
+        _CONFIG = oiio.ColorConfig()
+    return _CONFIG
+
+
 def check_regular(path: str | os.PathLike, action: str = "read") -> None:
     """ImageIOError unless ``path`` is a regular file (a FIFO or a device would hang a
     read or take a write without a rename)."""
@@ -311,6 +336,14 @@ def _header(path):
         yield inp, specs
     finally:
         inp.close()
+
+
+def header_attributes(path: str | os.PathLike, part: int = 0) -> dict[str, tuple[str, Any]]:
+    """The attributes :class:`ImageMeta` would carry for ``part``, from the header alone."""
+    with _header(path) as (_, specs):
+        if not 0 <= part < len(specs):
+            raise ChannelError(f"{path} has {len(specs)} part(s); part index {part} is out of range")
+        return _attrs(specs[part])
 
 
 def resolve_channels(path: str | os.PathLike, channels: str | Sequence[str] | None = None,

@@ -371,7 +371,7 @@ def test_cli_noise_and_frames(tmp_path):
     assert img.shape[:2] == (40, 64) and img.dtype == np.uint8
     ref = (N.perlin((40, 64), 8.0, octaves=2, seed=1, tileable=True) + 1) * 0.5
     assert np.abs(np.asarray(img, np.float64).reshape(40, 64) - ref * 255).max() <= 0.5 + 1e-3
-    pattern = str(tmp_path / "seq" / "noise.####.png")
+    pattern = str(tmp_path / "seq" / "noise.#.png")  # oiiotool: # = 4 digits
     assert main(["noise", "--dynamic", "-o", pattern, "--frames", "1-3", "--size", "16x16"]) == 0
     names = sorted(p.name for p in (tmp_path / "seq").iterdir())
     assert names == ["noise.0001.png", "noise.0002.png", "noise.0003.png"]

@@ -1,4 +1,4 @@
-"""`gpgpu-fx batch PIPELINE.toml 'in/shot.####.exr' -o 'out/shot.####.exr' --frames 1-100x2`."""
+"""`gpgpu-fx batch PIPELINE.toml 'in/shot.#.exr' -o 'out/shot.#.exr' --frames 1-100x2`."""
 
 from __future__ import annotations
 
@@ -6,21 +6,25 @@ import argparse
 import sys
 
 from ..common import command_parser
-from .run import add_pipeline_args, load_pipeline
+from .run import add_pipeline_args, add_write_args, load_pipeline
 
 EPILOG = """examples:
-  gpgpu-fx batch samples/pipelines/ssao_composite_mlaa.toml 'in/shot.####.exr' \\
-      -o 'out/shot.####.exr' --frames 1-100x2
+  gpgpu-fx batch samples/pipelines/ssao_composite_mlaa.toml 'in/shot.#.exr' \\
+      -o 'out/shot.#.exr' --frames 1-100x2
   gpgpu-fx batch pipe.toml 'in/shot.%04d.exr' -o 'out/shot.%04d.exr' --resume
-  gpgpu-fx batch pipe.toml 'in/shot.####.exr' -o 'out/shot.####.exr' --scheduler dask --workers 4
-  gpgpu-fx batch pipe.toml 'in/shot.####.exr' -o 'out/shot.####.exr' --scheduler tcp://farm:8786
+  gpgpu-fx batch pipe.toml 'in/shot.#.exr' -o 'out/shot.#.exr' --scheduler dask --workers 4
+  gpgpu-fx batch pipe.toml 'in/shot.#.exr' -o 'out/shot.#.exr' --scheduler tcp://farm:8786
+  gpgpu-fx batch pipe.toml 'in/shot.#.exr' -o 'out/shot.#.exr' -d half --compression dwaa
 
-Frame placeholders: #### (one # per digit), %04d, @@@@. Frame sets: 1-100, 1-100x2,
-1,5,10-20. Without --frames, the frames of the first input pattern found on disk.
-Outputs are written to a temporary name and renamed, so an interrupted batch leaves no
-partial file; rerun with --resume to do only the frames whose outputs are missing or
-do not read back. A bad frame is reported and the rest go on; the exit status is 1 when
-any frame failed.
+Frame placeholders as oiiotool: # is four digits (shot.#.exr is shot.0001.exr), @ is one
+digit (shot.@@@.exr is shot.001.exr), or printf %04d. Frame sets: 1-100, 1-100x2 (every
+second), 1,5,10-20. Without --frames, the frames of the first input pattern found on disk.
+Outputs keep their sources' pixel type (half stays half), data and display windows and
+metadata. Each is written to a temporary name of this run, checked and renamed, so an
+interrupted batch (Ctrl-C, SIGTERM) leaves no partial file and a failed write (a full
+disk) fails its frame; rerun with --resume to do only the frames whose outputs are
+missing or do not read back. Two batches may write into one folder. A bad frame is
+reported and the rest go on; the exit status is 1 when any frame failed.
 """
 
 
@@ -34,9 +38,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         epilog=EPILOG)
     add_pipeline_args(p)
     p.add_argument("inputs", nargs="+", metavar="IN_PATTERN",
-                   help="input frame pattern(s), e.g. 'in/shot.####.exr'; quote them")
+                   help="input frame pattern(s), e.g. 'in/shot.#.exr' (# = 4 digits); quote them")
     p.add_argument("-o", "--output", required=True, metavar="OUT_PATTERN",
-                   help="output frame pattern, e.g. 'out/shot.####.exr'")
+                   help="output frame pattern, e.g. 'out/shot.#.exr'")
+    add_write_args(p)
     p.add_argument("--frames", metavar="SET", help="frames to do: 1-100, 1-100x2, 1,5,10-20 "
                    "(default: the input frames found on disk)")
     p.add_argument("--resume", action="store_true",
@@ -44,15 +49,25 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--scheduler", default="local", metavar="local|dask|tcp://HOST:PORT",
                    help="local: threads in this process (default); dask: start a local Dask "
                    "cluster; tcp://HOST:PORT: use a running Dask scheduler")
-    p.add_argument("--workers", type=int, metavar="N",
+    p.add_argument("--workers", type=_at_least_one, metavar="N",
                    help="worker processes of --scheduler dask (default: one per core)")
-    p.add_argument("--in-flight", type=int, default=4, metavar="N",
+    p.add_argument("--in-flight", type=_at_least_one, default=4, metavar="N",
                    help="frames read ahead of the device, and frames waiting to be written (default 4)")
-    p.add_argument("--readers", type=int, default=2, metavar="N", help="reader threads (default 2)")
-    p.add_argument("--writers", type=int, default=3, metavar="N",
+    p.add_argument("--readers", type=_at_least_one, default=2, metavar="N", help="reader threads (default 2)")
+    p.add_argument("--writers", type=_at_least_one, default=3, metavar="N",
                    help="writer threads (default 3: compressing an EXR costs about twice reading it)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
+
+
+def _at_least_one(text: str) -> int:
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if not 1 <= v <= 1024:
+        raise argparse.ArgumentTypeError(f"{text!r} must be from 1 to 1024")
+    return v
 
 
 def _progress(total: int, enabled: bool):
@@ -89,7 +104,6 @@ def _check_channels(pipe, tasks) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from gpgpu_fx.errors import UsageError
     from gpgpu_fx.pipeline import batch as B
 
     pipe = load_pipeline(args)
@@ -98,8 +112,6 @@ def run(args: argparse.Namespace) -> int:
         pipe.plan()
     tasks = B.expand(args.inputs, args.output, args.frames)
     _check_channels(pipe, tasks)
-    if min(args.in_flight, args.readers, args.writers) < 1:
-        raise UsageError("--in-flight, --readers and --writers must be at least 1")
     prog, tid = _progress(len(tasks), not args.no_progress)
 
     def on_frame(r) -> None:

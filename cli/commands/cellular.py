@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..common import parse_size, require_float_file, texture_parser
+from ..common import parse_size, require_float_file, texture_parser, write_kwargs
 
 EPILOG = """examples:
   gpgpu-fx cellular -o cells.png --size 512x512 --cells 8
@@ -62,5 +62,5 @@ def run(args: argparse.Namespace) -> int:
     w, h = args.size
     img = cellular((h, w), args.cells, args.feature, args.metric, args.jitter, args.search,
                    args.tileable, args.seed, normalize=not args.raw)
-    write_image(args.output, img, channels=["Y"])
+    write_image(args.output, img, channels=["Y"], **write_kwargs(args))
     return 0

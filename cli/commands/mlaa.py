@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..common import add_output, read_color
+from ..common import add_output, add_view_args, read_views, write_views
 
 EPILOG = """examples:
   gpgpu-fx mlaa frame.png -o frame_aa.png
@@ -44,6 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--channels", metavar="R,G,B",
                    help="colour channels to use (names or a layer prefix); default: R, G, B (and "
                    "A) when the file has them, else all channels (1 to 4)")
+    add_view_args(p)
     p.set_defaults(func=run)
 
 
@@ -52,26 +53,32 @@ def run(args: argparse.Namespace) -> int:
 
     from gpgpu_fx.effects.mlaa import mlaa
     from gpgpu_fx.errors import UsageError
-    from gpgpu_fx.io import read_image, write_image
 
     if args.depth_channel is not None and args.edges != "depth":
         raise UsageError("--depth-channel needs --edges depth")
-    img = read_color(args.input, args.channels, "mlaa")
-    depth = None
-    if args.edges == "depth":
-        depth = np.asarray(read_image(args.input, args.depth_channel or "Z", dtype=np.float32))
-        if depth.ndim != 2:
-            raise UsageError(f"--depth-channel must name one channel, got {depth.shape[2]}")
-    data = np.asarray(img)
-    u16 = data.dtype == np.uint16
-    if u16:  # 16-bit integers run as float on 0-1, so the 0-255 threshold means the same
-        data = data.astype(np.float32) / 65535.0
-    out = mlaa(data, threshold=args.threshold, edges=args.edges, depth=depth,
-               show_edges=args.show_edges, max_search=args.max_search, refine=not args.no_refine)
-    if u16:
-        out = np.clip(np.round(out * 65535.0), 0, 65535).astype(np.uint16)
-    meta = img.meta
-    if out.ndim == 3 and (data.ndim == 2 or out.shape[2] != data.shape[2]):
-        meta = meta.with_channels(["R", "G", "B"])  # show-edges of a gray image is RGB
-    write_image(args.output, out, meta=meta)
+    views = read_views(args.input, args.channels, "mlaa", args.part, args.view)
+    results = []
+    for v in views:
+        img = v.image
+        depth = None
+        if args.edges == "depth":
+            depth = np.asarray(v.channel(args.depth_channel or "Z"), np.float32)
+            if depth.ndim != 2:
+                raise UsageError(f"--depth-channel must name one channel, got {depth.shape[2]}")
+        data = img
+        u16 = img.dtype == np.uint16
+        if u16:  # 16-bit integers run as float on 0-1, so the 0-255 threshold means the same
+            data = np.asarray(img, np.float32) / 65535.0
+        out = mlaa(data, threshold=args.threshold, edges=args.edges, depth=depth,
+                   show_edges=args.show_edges, max_search=args.max_search,
+                   refine=not args.no_refine, depth_threshold=args.depth_threshold)
+        if u16:
+            out = np.clip(np.round(np.asarray(out) * 65535.0), 0, 65535).astype(np.uint16)
+        meta = img.meta
+        if out.ndim == 3 and (img.ndim == 2 or out.shape[2] != img.shape[2]):
+            meta = meta.with_channels(["R", "G", "B"])  # show-edges of a gray image is RGB
+        from gpgpu_fx.io import Image
+
+        results.append(Image(np.asarray(out), meta))
+    write_views(args, views, results)
     return 0

@@ -4,16 +4,17 @@ from __future__ import annotations
 
 import argparse
 
-from ..common import require_float_file, texture_parser
+from ..common import require_float_file, texture_parser, write_kwargs
 
 EPILOG = """examples:
   gpgpu-fx noise -o noise.png --size 512x512 --scale 32
   gpgpu-fx noise -o clouds.exr --size 1024x1024 --scale 128 --octaves 6 --tileable --seed 1
-  gpgpu-fx noise --dynamic -o 'out/noise.####.png' --frames 1-100 --scale 24
+  gpgpu-fx noise --dynamic -o 'out/noise.#.png' --frames 1-100 --scale 24
 
 Values in [-1, 1] are written as 0..1 ((n + 1) / 2), so 8-bit files get 0-255; --raw keeps
 [-1, 1] in float files (EXR, TIFF). With --dynamic, frame N is the table after N time steps;
-'#' in OUT is one digit of padding ('####' = 0001), '@' likewise, or printf style %04d.
+OUT's frame number follows oiiotool: '#' is four digits ('noise.#.png' = noise.0001.png),
+'@' one digit, or printf style %04d.
 """
 
 
@@ -52,7 +53,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--dynamic", action="store_true",
                    help="moving noise: write one file per frame of --frames (OUT needs # padding)")
     p.add_argument("--frames", default="1-100", metavar="SPEC",
-                   help="frames for --dynamic, fileseq syntax: 1-100, 1-100x2, 1,5,10 (default 1-100)")
+                   help="frames for --dynamic: 1-100, 1-100x2, 1,5,10 (default 1-100)")
     p.set_defaults(func=run)
 
 
@@ -72,26 +73,22 @@ def run(args: argparse.Namespace) -> int:
         from gpgpu_fx.effects.noise import perlin
 
         write_image(args.output, _to_file(perlin((h, w), args.scale, **params), args.raw),
-                    channels=["Y"])
+                    channels=["Y"], **write_kwargs(args))
         return 0
 
-    import fileseq
-
     from gpgpu_fx.effects.noise import DynamicNoise
+    from gpgpu_fx.pipeline import frames as F
 
-    seq = fileseq.FileSequence(args.output, pad_style=fileseq.PAD_STYLE_HASH1)
-    if not seq.padding():
-        raise UsageError(f"--dynamic writes one file per frame: put frame padding in -o, "
-                         f"e.g. 'out/noise.####.png', not {args.output!r}")
-    try:
-        frames = sorted(set(fileseq.FrameSet(args.frames)))
-    except fileseq.ParseException:
-        raise UsageError(f"--frames {args.frames!r} is not a frame range (try 1-100)") from None
+    if not F.has_placeholder(args.output):
+        raise UsageError(f"--dynamic writes one file per frame: put a frame number in -o, "
+                         f"e.g. 'out/noise.#.png' (# = 4 digits), not {args.output!r}")
+    seq = F.pattern(args.output, "-o")
+    frames = F.parse_frames(args.frames)
     if frames[0] < 0:
         raise UsageError(f"moving noise starts at frame 0; --frames {args.frames!r} goes below")
     dn = DynamicNoise((h, w), args.scale, **params)
     for f in frames:
         dn.step(f - dn.time)
-        write_image(seq.frame(f), _to_file(dn.image(), args.raw), channels=["Y"])
-    print(f"wrote {len(frames)} frames: {seq.frame(frames[0])} .. {seq.frame(frames[-1])}")
+        write_image(seq.path(f), _to_file(dn.image(), args.raw), channels=["Y"], **write_kwargs(args))
+    print(f"wrote {len(frames)} frames: {seq.path(frames[0])} .. {seq.path(frames[-1])}")
     return 0

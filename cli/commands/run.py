@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..common import command_parser
+from ..common import DATA_FORMATS, command_parser
 
 EPILOG = """examples:
   gpgpu-fx run samples/pipelines/ssao_composite_mlaa.toml shot.exr -o out.exr --stats
@@ -31,13 +31,24 @@ def add_pipeline_args(p: argparse.ArgumentParser) -> None:
                    help="print per-node device time, bytes moved host<->device and peak device memory")
 
 
+def add_write_args(p: argparse.ArgumentParser) -> None:
+    """oiiotool's -d and --compression, for every output file of a pipeline."""
+    p.add_argument("-d", "--data-format", dest="data_format", choices=DATA_FORMATS, default=None,
+                   metavar="TYPE", help="pixel type of every output file, as oiiotool -d: half, "
+                   "float, uint8, uint16 (default: each output's own; half inputs give half)")
+    p.add_argument("--compression", metavar="NAME", default=None,
+                   help="compression of every output file, as oiiotool: EXR none, rle, zips, zip, "
+                   "piz, pxr24, b44, b44a, dwaa, dwab (default: the input's)")
+
+
 def load_pipeline(args: argparse.Namespace):
-    """The pipeline with --set applied, validated."""
+    """The pipeline with --set, -d and --compression applied, validated."""
     from gpgpu_fx.pipeline import Pipeline
 
     pipe = Pipeline.from_toml(args.pipeline)
     for s in args.sets:
         pipe.set(s)
+    pipe.set_write(dtype=getattr(args, "data_format", None), compression=getattr(args, "compression", None))
     pipe.plan(args.only)
     return pipe
 
@@ -55,6 +66,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", required=True, metavar="OUT",
                    help="output file for outputs with the default file = \"{out}\"; other "
                    "outputs' file templates use its {dir}, {stem}, {ext}")
+    add_write_args(p)
     p.add_argument("--explain", action="store_true", help="print the schedule (nodes run, inputs read)")
     p.set_defaults(func=run)
 

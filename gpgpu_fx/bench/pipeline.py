@@ -118,7 +118,7 @@ def _chain_rows(ctx: BenchContext) -> list[BenchRecord]:
 
 
 def _write_frames(folder: Path, n: int, quick: bool) -> str:
-    """``n`` EXR frames in ``folder``; returns their ####-pattern."""
+    """``n`` EXR frames in ``folder``; returns their frame pattern (oiiotool: # = 4 digits)."""
     if BLENDER.is_file() and not quick:
         from ..io import read_parts, write_parts
 
@@ -130,7 +130,7 @@ def _write_frames(folder: Path, n: int, quick: bool) -> str:
         from ..pipeline.testdata import write_frames
 
         write_frames(folder / "g.{}.exr", range(1, n + 1), *((90, 160) if quick else (360, 640)))
-    return str(folder / "g.####.exr")
+    return str(folder / "g.#.exr")
 
 
 def _cpu_s() -> float:
@@ -169,11 +169,11 @@ def _batch_rows(ctx: BenchContext) -> list[BenchRecord]:
     with tempfile.TemporaryDirectory(prefix="gfx-bench-") as td:
         td = Path(td)
         pattern = _write_frames(td, n, ctx.quick)
-        B.run_naive(pipe, B.expand([pattern], str(td / "warm" / "o.####.exr"), "1"))  # build programs
+        B.run_naive(pipe, B.expand([pattern], str(td / "warm" / "o.#.exr"), "1"))  # build programs
         for rep in range(1 if ctx.quick else 5):  # interleaved, order flipped every rep:
             for name in (list(runs) if rep % 2 == 0 else list(runs)[::-1]):  # load hits all alike
                 fn = runs[name]
-                tasks = B.expand([pattern], str(td / f"{name}{rep}" / "o.####.exr"), f"1-{n}")
+                tasks = B.expand([pattern], str(td / f"{name}{rep}" / "o.#.exr"), f"1-{n}")
                 c0, t0 = _cpu_s(), time.perf_counter()
                 s = fn(tasks)
                 walls[name].append(time.perf_counter() - t0)

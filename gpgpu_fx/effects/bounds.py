@@ -11,6 +11,8 @@ a :class:`~gpgpu_fx.errors.UsageError`.
 
 from __future__ import annotations
 
+import os
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -242,14 +244,25 @@ def _read_ply(path) -> np.ndarray:
             if not words or words[0] in ("comment", "obj_info"):
                 continue
             if words[0] == "format":
-                fmt = words[1]
+                fmt = words[1] if len(words) > 1 else None
             elif words[0] == "element":
-                elements.append([words[1], int(words[2]), []])
+                try:
+                    count = int(words[2])
+                    if count < 0:
+                        raise ValueError
+                except (IndexError, ValueError):
+                    raise UsageError(f"{path}: bad PLY element line {line.decode(errors='replace').strip()!r} "
+                                     "(expected: element NAME COUNT)") from None
+                elements.append([words[1], count, []])
             elif words[0] == "property" and elements:
+                if len(words) < 3 or (words[1] == "list" and len(words) < 5):
+                    raise UsageError(f"{path}: bad PLY property line {line.decode(errors='replace').strip()!r}")
                 if words[1] == "list":
                     elements[-1][2].append((words[-1], None))
                 else:
-                    elements[-1][2].append((words[-1], _PLY_TYPES.get(words[1])))
+                    if words[1] not in _PLY_TYPES:
+                        raise UsageError(f"{path}: unknown PLY property type {words[1]!r}")
+                    elements[-1][2].append((words[-1], _PLY_TYPES[words[1]]))
             elif words[0] == "end_header":
                 break
         names = [e[0] for e in elements]
@@ -266,10 +279,16 @@ def _read_ply(path) -> np.ndarray:
             skip = sum(e[1] for e in elements[:vi])
             lines = f.read().split(b"\n")
             body = [ln for ln in lines if ln.strip()][skip: skip + count]
+            if len(body) < count:
+                raise UsageError(f"{path}: PLY header announces {count} vertices but the file "
+                                 f"holds {len(body)}; the file is truncated or its header is wrong")
+            rows = [ln.split()[: len(props)] for ln in body]
+            if any(len(r) < len(props) for r in rows):
+                raise UsageError(f"{path}: a PLY vertex line has fewer than {len(props)} values")
             try:
-                data = np.array([ln.split()[: len(props)] for ln in body], dtype=np.float64)
+                data = np.array(rows, dtype=np.float64)
             except ValueError:
-                raise UsageError(f"{path}: bad ASCII PLY vertex data") from None
+                raise UsageError(f"{path}: bad ASCII PLY vertex data (not numbers)") from None
             cols = [pnames.index(a) for a in "xyz"]
             out = data[:, cols] if len(data) else np.zeros((0, 3))
         elif fmt in ("binary_little_endian", "binary_big_endian"):
@@ -277,6 +296,10 @@ def _read_ply(path) -> np.ndarray:
             for e in elements[:vi]:
                 f.seek(e[1] * sum(np.dtype(t).itemsize for _, t in e[2]), 1)
             dt = np.dtype([(p, order + t) for p, t in props])
+            left = os.fstat(f.fileno()).st_size - f.tell()
+            if dt.itemsize * count > left:
+                raise UsageError(f"{path}: PLY header announces {count} vertices but the file "
+                                 f"holds {max(0, left) // dt.itemsize}; it is truncated or its header is wrong")
             raw = f.read(dt.itemsize * count)
             if len(raw) < dt.itemsize * count:
                 raise UsageError(f"{path}: PLY file is truncated ({count} vertices announced)")
@@ -294,17 +317,19 @@ def read_points(path, channels: str | None = None) -> np.ndarray:
     float64 data is rounded to float32."""
     from pathlib import Path
 
-    p = Path(path)
-    if not p.is_file():
-        from ..errors import ImageIOError
+    from ..errors import ImageIOError
+    from ..io import check_regular
 
+    p = Path(path)
+    if not p.exists():
         raise ImageIOError(f"cannot read {path}: no such file")
+    check_regular(p, "read")
     ext = p.suffix.lower()
     if ext == ".npy":
         try:
             arr = np.load(p, allow_pickle=False)
-        except ValueError as exc:
-            raise UsageError(f"{path}: not a plain .npy array ({exc})") from None
+        except (ValueError, EOFError, OSError) as exc:
+            raise UsageError(f"{path}: not a plain .npy array ({str(exc).splitlines()[0] or 'empty file'})") from None
         if arr.ndim != 2:
             raise UsageError(f"{path}: expected an N x D array, got shape {arr.shape}")
         if arr.dtype == np.float64:

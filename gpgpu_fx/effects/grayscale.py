@@ -22,7 +22,7 @@ _FLOAT_TYPES = {
 @register("grayscale", pointwise=True, reads_half=True)
 def grayscale(
     image,
-    method: Literal["seed", "rec709", "rec601"] = "seed",
+    method: Literal["seed", "rec709", "rec601", "auto"] = "seed",
     keep_channels: bool = False,
     device: Device | None = None,
 ):
@@ -36,7 +36,16 @@ def grayscale(
         A single-channel image is returned unchanged.
     method
         ``"seed"``: the article's sqrt(0.241 R² + 0.691 G² + 0.068 B²) on normalised
-        values; ``"rec709"`` / ``"rec601"``: linear BT.709 / BT.601 weights.
+        values, a perceived-brightness formula for display-referred (sRGB-encoded) code
+        values such as PNG and JPEG data. On scene-linear data (EXR) it is a weighted
+        root-mean-square of the linear values: brighter than luminance wherever the
+        channels differ, and not linear in the light (doubling the light doubles it only
+        for gray pixels). ``"rec709"`` / ``"rec601"``: BT.709 / BT.601 weights as a linear
+        combination; ``"rec709"`` on linear Rec.709 data is relative luminance Y.
+        ``"auto"``: ``"rec709"`` for scene-linear data, ``"seed"`` for display-referred
+        data, by the image's colour space (:func:`gpgpu_fx.io.is_linear`: its
+        ``oiio:ColorSpace`` tag or file type from ``.meta``; without ``.meta``, float
+        data counts as linear and 8/16-bit data as display-referred).
     keep_channels
         False: an ``H x W`` result. True: the input's channel count, gray in R, G and B,
         any further channel (alpha) kept.
@@ -48,8 +57,13 @@ def grayscale(
     numpy.ndarray or DeviceImage
         Same kind and dtype as ``image``.
     """
+    if method == "auto":
+        from ..image import _meta_of
+        from ..io import is_linear
+
+        method = "rec709" if is_linear(_meta_of(image), getattr(image, "dtype", None)) else "seed"
     if method not in METHODS:
-        raise UsageError(f"unknown grayscale method {method!r}; choose one of {', '.join(METHODS)}")
+        raise UsageError(f"unknown grayscale method {method!r}; choose one of {', '.join(METHODS)}, auto")
     io = EffectIO(image, device)
     src = io.image
     ch = src.channels

@@ -1,7 +1,7 @@
 """Batch runs of a pipeline over frame sequences: threaded on one machine, or on Dask.
 
-Frame syntax is the one VFX tools use, through :mod:`fileseq`: ``shot.####.exr`` (one
-``#`` per digit), ``shot.%04d.exr``, ``shot.@@@@.exr``, and frame sets ``1-100``,
+Frame syntax is oiiotool's (:mod:`.frames`): ``shot.#.exr`` (``#`` is four digits),
+``shot.@@@@.exr`` (``@`` one digit), ``shot.%04d.exr``, and frame sets ``1-100``,
 ``1-100x2`` (every second), ``1,5,10-20``.
 
 On one machine (:func:`run_local`) frames are in flight as in Intel's three-instance
@@ -16,16 +16,20 @@ to that worker's share of the cores (``POCL_CPU_MAX_CU_COUNT``, and
 ``POCL_MAX_PTHREAD_COUNT`` that PoCL 3.0 reads) so workers do not
 oversubscribe the machine.
 
-Every output is written to a temporary name and renamed (:func:`gpgpu_fx.io.write_image`),
-so a killed batch leaves no partial output; ``resume`` skips frames whose outputs exist
-and read back whole. A bad frame is reported and the others go on.
+Every output is written to a temporary name of this process, checked, and renamed
+(:func:`gpgpu_fx.io.write_image`), so a killed batch leaves no partial output and a
+failed write (a full disk) fails its frame; ``resume`` skips frames whose outputs exist
+and read back whole. A bad frame is reported and the others go on. Two batches may share
+an output folder: each removes only its own temporaries (and those of dead processes),
+and where both write a frame the later rename wins. An interrupt (Ctrl-C, SIGTERM)
+cancels the frames not started and stops without waiting for the ones in flight.
 """
 
 from __future__ import annotations
 
 import json
 import os
-import re
+import signal
 import threading
 import time
 from collections import deque
@@ -35,6 +39,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from ..errors import GpgpuFxError, UsageError
+from . import frames as F
 from .graph import Pipeline
 from .schedule import Plan, RunStats, execute, finish_frame, output_files, outputs_valid, read_inputs
 
@@ -60,50 +65,19 @@ class FrameTask:
     output: str
 
 
-def _sequence(pattern: str):
-    import fileseq
-
-    try:
-        seq = fileseq.FileSequence(str(pattern), pad_style=fileseq.PAD_STYLE_HASH1)
-    except fileseq.ParseException as exc:
-        raise UsageError(f"cannot parse frame pattern {pattern!r}: {exc}") from None
-    if not seq.padding():
-        raise UsageError(f"{pattern!r} has no frame number placeholder; write it as "
-                         "shot.####.exr, shot.%04d.exr or shot.@@@@.exr")
-    return seq
-
-
 def parse_frames(text: str) -> list[int]:
     """A frame set (``1-100x2``, ``1,3,10-20``) as a sorted list of unique frames."""
-    import fileseq
-
-    try:
-        fs = fileseq.FrameSet(str(text).replace(" ", ""))
-    except (fileseq.ParseException, ValueError) as exc:
-        raise UsageError(f"cannot parse --frames {text!r} (write 1-100, 1-100x2 or 1,5,10-20): "
-                         f"{str(exc).splitlines()[0]}") from None
-    return sorted({int(f) for f in fs})
+    return F.parse_frames(text)
 
 
 def frame_path(pattern: str, frame: int) -> str:
-    """``pattern`` with its placeholder replaced by ``frame``, zero padded."""
-    return _sequence(pattern).frame(frame)
+    """``pattern`` with its placeholder replaced by ``frame``, zero padded (``#`` = 4)."""
+    return F.frame_path(pattern, frame)
 
 
 def frames_on_disk(pattern: str) -> list[int]:
     """The frame numbers of existing files matching ``pattern``."""
-    seq = _sequence(pattern)
-    base = Path(seq.dirname() or ".")
-    stem, ext = Path(seq.basename()).name, seq.extension()
-    rx = re.compile(re.escape(stem) + r"(-?\d+)" + re.escape(ext) + r"\Z")
-    if not base.is_dir():
-        return []
-    found = []
-    for p in base.iterdir():
-        m = rx.match(p.name)
-        if m and len(m.group(1).lstrip("-")) >= seq.zfill():
-            found.append(int(m.group(1)))
-    return sorted(found)
+    return F.pattern(pattern).on_disk()
 
 
 def expand(in_patterns: Sequence[str], out_pattern: str, frames: str | None = None) -> list[FrameTask]:
@@ -112,7 +86,7 @@ def expand(in_patterns: Sequence[str], out_pattern: str, frames: str | None = No
     if not in_patterns:
         raise UsageError("batch needs at least one input pattern")
     for p in [*in_patterns, out_pattern]:
-        _sequence(p)
+        F.pattern(p, "pattern" if p != out_pattern else "output pattern")
     nums = parse_frames(frames) if frames else frames_on_disk(in_patterns[0])
     if not nums:
         raise UsageError(f"no frames: none given with --frames and no file matches {in_patterns[0]!r}")
@@ -176,15 +150,12 @@ def _error_text(exc: BaseException) -> str:
 
 
 def clean_temps(plan: Plan, out_path: str) -> None:
-    """Remove temporary files a killed writer left for this frame's outputs."""
+    """Remove temporary files a killed run (a dead process on this host) left for this
+    frame's outputs; a live run's temporaries are left alone."""
+    from ..io import clean_stale_temps
+
     for path in output_files(plan, out_path):
-        p = Path(path)
-        if p.parent.is_dir():
-            for t in p.parent.glob(f".{p.stem}.*{p.suffix}"):
-                try:
-                    t.unlink()
-                except OSError:
-                    pass
+        clean_stale_temps(path)
 
 
 def _prepare_frame(plan: Plan, task: FrameTask, resume: bool):
@@ -251,8 +222,9 @@ def run_local(pipeline: Pipeline, tasks: Sequence[FrameTask], resume: bool = Fal
     todo = iter(tasks)
     reads: deque = deque()
     writes: set = set()
-    with ThreadPoolExecutor(max(1, readers), thread_name_prefix="gfx-read") as rpool, \
-            ThreadPoolExecutor(max(1, writers), thread_name_prefix="gfx-write") as wpool:
+    rpool = ThreadPoolExecutor(max(1, readers), thread_name_prefix="gfx-read")
+    wpool = ThreadPoolExecutor(max(1, writers), thread_name_prefix="gfx-write")
+    try:
         def refill() -> None:
             while len(reads) < in_flight:
                 t = next(todo, None)
@@ -281,6 +253,13 @@ def run_local(pipeline: Pipeline, tasks: Sequence[FrameTask], resume: bool = Fal
                 continue
             writes.add(wpool.submit(finish, task, pend, host))
         wait(writes)
+    except BaseException:
+        # an interrupt: frames not started are cancelled, those in flight are not waited for
+        rpool.shutdown(wait=False, cancel_futures=True)
+        wpool.shutdown(wait=False, cancel_futures=True)
+        raise
+    rpool.shutdown()
+    wpool.shutdown()
     results.sort(key=lambda r: r.frame)
     return BatchSummary(results, time.perf_counter() - t0, dev.pool.peak - base)
 
@@ -309,7 +288,13 @@ _WORKER_PLANS: dict[str, Plan] = {}
 
 def _worker_setup(cores: int) -> str:
     """Limit this worker process's PoCL and OpenImageIO threads (before its device
-    exists; PoCL reads the variable when the platform first loads)."""
+    exists; PoCL reads the variable when the platform first loads). Ctrl-C is the
+    client's to handle: a worker ignores SIGINT (the terminal sends it to every process
+    of the group) and is shut down by the client."""
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the worker's main thread
+        pass
     for k, v in pocl_env(cores).items():
         os.environ.setdefault(k, v)
     try:
@@ -371,11 +356,20 @@ def run_dask(pipeline: Pipeline, tasks: Sequence[FrameTask], scheduler: str = "d
     pdict = pipeline.to_dict()
     cluster = None
     t0 = time.perf_counter()
+    if workers is not None and (not isinstance(workers, int) or workers < 1):
+        raise UsageError(f"--workers must be at least 1, got {workers}")
     if scheduler == "dask":
         n = max(1, int(workers or os.cpu_count() or 1))
         cores = max(1, (os.cpu_count() or 1) // n)
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                               silence_logs=logging.ERROR, env=pocl_env(cores))
+        # the worker processes start with SIGINT ignored (it is inherited across exec), so
+        # Ctrl-C in a terminal reaches only this process, which shuts them down quietly
+        old = _ignore_sigint()
+        try:
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                   dashboard_address=None, silence_logs=logging.CRITICAL,
+                                   env=pocl_env(cores))
+        finally:
+            _restore_sigint(old)
         client = Client(cluster)
         share = {a: cores for a in client.scheduler_info()["workers"]}
     elif scheduler.startswith(("tcp://", "tls://", "ws://", "inproc://")):
@@ -398,9 +392,45 @@ def run_dask(pipeline: Pipeline, tasks: Sequence[FrameTask], scheduler: str = "d
             if on_frame is not None:
                 on_frame(r)
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        _quiet_close(client, cluster)
     results.sort(key=lambda r: r.frame)
     peak = max((r.stats.peak_bytes for r in results if r.stats), default=0)
     return BatchSummary(results, time.perf_counter() - t0, peak)
+
+
+def _ignore_sigint():
+    try:
+        return signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread
+        return None
+
+
+def _restore_sigint(old) -> None:
+    if old is not None:
+        signal.signal(signal.SIGINT, old)
+
+
+def _quiet_close(client, cluster) -> None:
+    """Close the client and a local cluster without their shutdown chatter (an
+    interrupted batch prints one line, not the workers' logs)."""
+    import logging
+
+    quiet = [logging.getLogger(n) for n in ("distributed", "tornado", "asyncio")]
+    levels = [q.level for q in quiet]
+    for q in quiet:
+        q.setLevel(logging.CRITICAL)
+    old = _ignore_sigint()
+    try:
+        try:
+            client.close()
+        except Exception:  # noqa: BLE001 - closing must not hide the batch's result
+            pass
+        if cluster is not None:
+            try:
+                cluster.close()
+            except Exception:  # noqa: BLE001
+                pass
+    finally:
+        _restore_sigint(old)
+        for q, lv in zip(quiet, levels):
+            q.setLevel(lv)

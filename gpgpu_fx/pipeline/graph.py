@@ -22,11 +22,20 @@ TOML layout (see ``samples/pipelines/``)::
     channels = "AO"                    # channel names to write (default: carried names)
     file = "{dir}/{stem}_ao{ext}"      # optional; default "{out}", the -o path
     dtype = "half"                     # optional: half or float32 in the file
+
+    [write]                            # optional, for every output file (the CLI's -d, --compression)
+    dtype = "half"
+    compression = "dwaa"
+
+Outputs keep the pixel type of what they come from (half inputs give half files) and
+the data window, display window, view and metadata of the input they descend from
+through first inputs (``ssao``'s position, ``composite_ao``'s colour).
 """
 
 from __future__ import annotations
 
 import copy
+import string
 import tomllib
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -36,6 +45,7 @@ from .. import registry
 from ..errors import ChannelError, UsageError
 
 OUTPUT_DTYPES = ("half", "float32", "uint8", "uint16")
+MAX_PIPELINE_BYTES = 1 << 20  # a pipeline file is a page of TOML; this refuses /dev/zero and typos
 
 
 @dataclass
@@ -120,6 +130,7 @@ class Pipeline:
         self.inputs: dict[str, InputDecl] = {}
         self.nodes: dict[str, NodeDecl] = {}
         self.outputs: list[OutputDecl] = []
+        self.write: dict[str, Any] = {}  # dtype, compression for every output file
         self._plans: dict = {}
 
     # -- building ---------------------------------------------------------------------
@@ -160,6 +171,22 @@ class Pipeline:
         self._plans.clear()
         return self
 
+    def set_write(self, dtype: str | None = None, compression: str | None = None) -> "Pipeline":
+        """Pixel type (``half``, ``float``, ``uint8``, ``uint16``) and compression (as
+        oiiotool's) of every output file; None keeps each output's own."""
+        from ..io import EXR_COMPRESSIONS, pixel_type
+
+        if dtype is not None:
+            if not isinstance(dtype, str):
+                raise UsageError(f"{self.name}: write dtype must be a name such as half, got {dtype!r}")
+            self.write["dtype"] = pixel_type(dtype)
+        if compression is not None:
+            if not isinstance(compression, str) or compression.split(":")[0] not in EXR_COMPRESSIONS + ("lzw", "zip", "jpeg", "packbits"):
+                raise UsageError(f"{self.name}: unknown compression {compression!r}; EXR takes "
+                                 f"{', '.join(EXR_COMPRESSIONS)}")
+            self.write["compression"] = compression
+        return self
+
     def set(self, assignment: str) -> "Pipeline":
         """Apply ``node.param=value`` (the CLI's ``--set``); the value is parsed as TOML."""
         target, sep, text = assignment.partition("=")
@@ -184,11 +211,21 @@ class Pipeline:
     @classmethod
     def from_dict(cls, data: dict, name: str = "pipeline") -> "Pipeline":
         """A pipeline from the TOML layout (already parsed)."""
+        if not isinstance(data, dict):
+            raise UsageError(f"{name}: a pipeline is a table, got {type(data).__name__}")
         p = cls(str(data.get("name", name)))
-        unknown = set(data) - {"name", "description", "inputs", "nodes", "outputs"}
+        unknown = set(data) - {"name", "description", "inputs", "nodes", "outputs", "write"}
         if unknown:
             raise UsageError(f"{p.name}: unknown section(s) {', '.join(sorted(unknown))}; "
-                             "expected inputs, nodes, outputs")
+                             "expected inputs, nodes, outputs, write")
+        if "write" in data:
+            _only(data["write"], ("dtype", "compression"), f"{p.name}: write")
+            p.set_write(**data["write"])
+        for sec in ("inputs", "nodes"):
+            if not isinstance(data.get(sec) or {}, dict):
+                raise UsageError(f"{p.name}: {sec} must be tables ([{sec}.NAME]), got {data[sec]!r}")
+        if not isinstance(data.get("outputs") or [], (list, dict)):
+            raise UsageError(f"{p.name}: outputs must be [[outputs]] tables, got {data['outputs']!r}")
         for n, d in (data.get("inputs") or {}).items():
             _only(d, ("channels", "part", "file", "dtype"), f"{p.name}: input {n!r}")
             p.input(n, d.get("channels"), d.get("part"), d.get("file", 0), d.get("dtype"))
@@ -196,6 +233,10 @@ class Pipeline:
             _only(d, ("effect", "inputs", "params"), f"{p.name}: node {n!r}")
             if "effect" not in d:
                 raise UsageError(f"{p.name}: node {n!r} has no effect = \"...\"")
+            for k in ("inputs", "params"):
+                if not isinstance(d.get(k) or {}, dict):
+                    raise UsageError(f"{p.name}: node {n!r}: {k} must be a table "
+                                     f"({k} = {{ ... }}), got {d[k]!r}")
             p._new_name(n)
             p.nodes[n] = NodeDecl(n, str(d["effect"]), dict(d.get("inputs") or {}),
                                   dict(d.get("params") or {}))
@@ -211,16 +252,36 @@ class Pipeline:
 
     @classmethod
     def from_toml(cls, path: str | Path) -> "Pipeline":
-        """Load a pipeline file (layout in the module docs)."""
+        """Load a pipeline file (layout in the module docs): a regular UTF-8 TOML file of
+        at most :data:`MAX_PIPELINE_BYTES`."""
+        import os
+        import stat
+
         path = Path(path)
         try:
-            text = path.read_text()
+            st = os.stat(path)
+            if not stat.S_ISREG(st.st_mode):
+                raise UsageError(f"cannot read pipeline {path}: not a regular file (a folder, "
+                                 "FIFO or device); give a .toml file")
+            if st.st_size > MAX_PIPELINE_BYTES:
+                raise UsageError(f"pipeline {path} is {st.st_size} bytes; a pipeline file is "
+                                 f"at most {MAX_PIPELINE_BYTES // 1024} KiB of TOML")
+            with open(path, "rb") as f:
+                raw = f.read(MAX_PIPELINE_BYTES + 1)
         except OSError as exc:
             raise UsageError(f"cannot read pipeline {path}: {exc.strerror or exc}") from None
+        if len(raw) > MAX_PIPELINE_BYTES:
+            raise UsageError(f"pipeline {path} is larger than {MAX_PIPELINE_BYTES // 1024} KiB")
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError:
+            raise UsageError(f"{path}: not a text (UTF-8 TOML) file") from None
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
             raise UsageError(f"{path}: not valid TOML: {exc}") from None
+        except RecursionError:
+            raise UsageError(f"{path}: TOML nested too deeply") from None
         return cls.from_dict(data, path.stem)
 
     def to_dict(self) -> dict:
@@ -232,6 +293,7 @@ class Pipeline:
             "nodes": {n: {"effect": d.effect, "inputs": dict(d.inputs), "params": copy.deepcopy(d.params)}
                       for n, d in self.nodes.items()},
             "outputs": [{k: v for k, v in asdict(o).items() if v is not None} for o in self.outputs],
+            **({"write": dict(self.write)} if self.write else {}),
         }
 
     # -- validation -------------------------------------------------------------------
@@ -288,6 +350,11 @@ class Pipeline:
             raise UsageError(f"{self.name}: no outputs declared ([[outputs]] source = \"...\")")
         keys = set()
         for o in self.outputs:
+            if not isinstance(o.source, str):
+                raise UsageError(f"{self.name}: an output's source must name a node, got {o.source!r}")
+            if not isinstance(o.file, str):
+                raise UsageError(f"{self.name}: output {o.key!r}: file must be a template string, got {o.file!r}")
+            check_template(o.file, f"{self.name}: output {o.key!r}")
             self.resolve(o.source, f"{self.name}: output {o.key!r}")
             if o.key in keys:
                 raise UsageError(f"{self.name}: two outputs named {o.key!r}; give one a name")
@@ -365,9 +432,44 @@ class Pipeline:
         self.check_files([str(p) for p in in_paths], plan.inputs)
         return run_frame(plan, in_paths, out_path, device=device)
 
+    def images_from_files(self, in_paths: Sequence[str | Path], out_path: str | Path = "{out}",
+                          outputs: Sequence[str] | None = None, device=None) -> dict:
+        """Read ``in_paths`` and run, as :meth:`run_files`, but return what would be
+        written instead of writing it: output file path -> :class:`~gpgpu_fx.io.Image`
+        (stacked outputs with their windows, view and metadata)."""
+        from .schedule import execute, output_images, read_inputs
+
+        plan = self.plan(outputs)
+        self.check_files([str(p) for p in in_paths], plan.inputs)
+        host = read_inputs(plan, in_paths)
+        res = execute(plan, host.images, device=device).wait()
+        return output_images(plan, res.outputs, host.metas, out_path)
+
     def __repr__(self) -> str:
         return (f"Pipeline({self.name!r}, inputs={list(self.inputs)}, nodes={list(self.nodes)}, "
                 f"outputs={[o.key for o in self.outputs]})")
+
+
+TEMPLATE_FIELDS = ("out", "dir", "stem", "ext", "name")
+
+
+def check_template(template: str, where: str) -> None:
+    """UsageError unless ``template`` uses only the documented fields, plainly: no
+    attribute or index access (``{out.__class__}``), conversion or format spec."""
+    bad = None
+    try:
+        for _, field, spec, conv in string.Formatter().parse(template):
+            if field is None:
+                continue
+            if field not in TEMPLATE_FIELDS or spec or conv:
+                bad = "{" + field + (f"!{conv}" if conv else "") + (f":{spec}" if spec else "") + "}"
+                break
+    except ValueError as exc:
+        raise UsageError(f"{where}: bad file template {template!r} ({exc}); use "
+                         + ", ".join("{" + f + "}" for f in TEMPLATE_FIELDS)) from None
+    if bad is not None:
+        raise UsageError(f"{where}: file template {template!r} uses {bad}; only "
+                         + ", ".join("{" + f + "}" for f in TEMPLATE_FIELDS) + " are allowed")
 
 
 def _only(d: Any, keys: tuple[str, ...], where: str) -> None:

@@ -29,7 +29,7 @@ from .. import registry
 from ..errors import UsageError
 from ..image import DeviceImage, aligned_empty
 from ..runtime import Device, cl, event_ms, get_device
-from .graph import OutputDecl, Pipeline
+from .graph import OutputDecl, Pipeline, check_template
 
 Key = tuple[str, str]  # (node or input name, output name)
 
@@ -258,7 +258,7 @@ class Pending:
             return self._result
         outs = dict(self.host_outputs)
         for key, host, evt in self.downloads:
-            evt.wait()
+            self.device.wait(evt)
             outs[key] = host
         st = self.stats
         for ns, rec in self.node_events:
@@ -445,11 +445,8 @@ def output_files(plan: Plan, out_path: str | Path) -> dict[str, list[OutputDecl]
     subs = {"out": str(out), "dir": str(out.parent), "stem": out.stem, "ext": out.suffix, "name": out.name}
     files: dict[str, list[OutputDecl]] = {}
     for o in plan.outputs:
-        try:
-            path = o.file.format(**subs)
-        except (KeyError, IndexError, ValueError) as exc:
-            raise UsageError(f"output {o.key!r}: bad file template {o.file!r} ({exc}); "
-                             "use {out}, {dir}, {stem}, {ext}, {name}") from None
+        check_template(o.file, f"output {o.key!r}")
+        path = o.file.format(**subs)
         files.setdefault(path, []).append(o)
     return files
 
@@ -490,11 +487,14 @@ def channel_names(plan: Plan, o: OutputDecl, arr: np.ndarray, metas: dict) -> li
     return _default_names(n)
 
 
-def write_outputs(plan: Plan, outputs: dict[str, np.ndarray], metas: dict, out_path: str | Path) -> float:
-    """Write every output file (atomically); returns the ms spent."""
-    from ..io import write_image
+def output_images(plan: Plan, outputs: dict[str, np.ndarray], metas: dict,
+                  out_path: str | Path) -> dict[str, Any]:
+    """Output file path -> the :class:`~gpgpu_fx.io.Image` written there: the outputs
+    stacked into it, with the declared pixel type, the channel names, and the data and
+    display windows, view and attributes of the input it descends from."""
+    from ..io import Image, ImageMeta
 
-    t0 = time.perf_counter()
+    files = {}
     for path, decls in output_files(plan, out_path).items():
         arrays, names = [], []
         for o in decls:
@@ -514,8 +514,24 @@ def write_outputs(plan: Plan, outputs: dict[str, np.ndarray], metas: dict, out_p
         src = _origin(plan, plan.out_keys[decls[0].key])
         meta = metas.get(src) if src else None
         if meta is not None:
-            meta = replace(meta, channels=list(names), part=None, formats=[])
-        write_image(path, stacked, channels=names, meta=meta)
+            meta = replace(meta, channels=list(names), part=None, formats=[],
+                           attributes=dict(meta.attributes))
+        else:
+            meta = ImageMeta(channels=list(names))
+        files[path] = Image(stacked, meta)
+    return files
+
+
+def write_outputs(plan: Plan, outputs: dict[str, np.ndarray], metas: dict, out_path: str | Path) -> float:
+    """Write every output file (atomically, verified); returns the ms spent. The
+    pipeline's ``write`` options (``dtype``, ``compression``: the CLI's -d and
+    --compression) apply to every file."""
+    from ..io import write_image
+
+    t0 = time.perf_counter()
+    opts = dict(getattr(plan.pipeline, "write", None) or {})
+    for path, img in output_images(plan, outputs, metas, out_path).items():
+        write_image(path, img, channels=img.meta.channels, **opts)
     return (time.perf_counter() - t0) * 1e3
 
 
