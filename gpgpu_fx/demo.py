@@ -18,7 +18,7 @@ from typing import Callable
 
 import numpy as np
 
-from .io import Image, ImageMeta, read_image, write_image, write_parts
+from .io import Image, ImageMeta, atomic_write_text, read_image, write_image, write_parts
 
 WIDTH, HEIGHT = 640, 360
 FOV_Y = 40.0
@@ -285,4 +285,4 @@ def _report(res: DemoResult, run, rows, charts: list[Path]) -> None:
             lines.append(f"| {r.effect} | {r.setting}{' (baseline)' if r.baseline else ''} | "
                          f"{fmt(r.device_ms)} | {fmt(r.e2e_ms)} | {fmt(r.error)} | {r.error_name} |")
         lines.append("")
-    res.report.write_text("\n".join(lines))
+    atomic_write_text(res.report, "\n".join(lines))

@@ -14,7 +14,9 @@ once), which does for all of them what no effect repeats:
   when the channel count changes;
 - **half float**: a float16 input (numpy or DeviceImage) of an effect whose kernels read
   float32 only is widened (on the device for a DeviceImage: ``vload_half``), and its
-  float32 outputs are narrowed back (``vstore_half``): half in, half out;
+  float32 outputs are narrowed back (``vstore_half``): half in, half out. Inside a
+  pipeline (:func:`keep_float`) intermediates stay float32 and only the written files
+  go back to half, so chained effects do not round to half between nodes;
 - **float64** numpy input is rounded to float32 (the kernels compute in float32; results
   are float32);
 - **pyopencl.array.Array** input is taken as a DeviceImage without a copy (same
@@ -24,9 +26,11 @@ once), which does for all of them what no effect repeats:
 
 from __future__ import annotations
 
+import contextvars
 import functools
 import inspect
 import weakref
+from contextlib import contextmanager
 from typing import Any, Callable
 
 import numpy as np
@@ -303,6 +307,20 @@ def _meta_of(obj: Any):
 
 # -- the boundary every registered effect is called through -----------------------------
 
+_NARROW = contextvars.ContextVar("gpgpu_fx_narrow_half", default=True)
+
+
+@contextmanager
+def keep_float():
+    """Inside this block (this thread), effects given half images return float32 instead
+    of narrowing back to half: what a pipeline wants for its intermediates."""
+    tok = _NARROW.set(False)
+    try:
+        yield
+    finally:
+        _NARROW.reset(tok)
+
+
 class _Boundary:
     """One effect call's input normalisation and output finishing (see module docs)."""
 
@@ -314,6 +332,7 @@ class _Boundary:
         self.primary_seen = False
         self.temps: list[DeviceImage] = []
         self.given: set[int] = set()
+        self.narrow = True
 
     def take(self, v: Any, name: str) -> Any:
         primary = not self.primary_seen
@@ -352,7 +371,7 @@ class _Boundary:
         from .io import Image, default_channel_names
 
         if isinstance(r, DeviceImage):
-            if self.half and r.dtype == np.float32:
+            if self.half and self.narrow and r.dtype == np.float32:
                 h = r.astype(np.float16)
                 if id(r) not in self.given and all(r is not t for t in self.temps):
                     self.temps.append(r)  # the float32 result goes back to the pool
@@ -361,7 +380,7 @@ class _Boundary:
                 r.meta = _adapted(self.meta, r.channels, default_channel_names)
             return r.to_cl_array() if self.cl_out else r
         if isinstance(r, np.ndarray) and r.ndim in (2, 3):
-            if self.half and r.dtype == np.float32:
+            if self.half and self.narrow and r.dtype == np.float32:
                 r = r.astype(np.float16)
             if self.meta is not None:
                 n = 1 if r.ndim == 2 else r.shape[2]
@@ -392,6 +411,7 @@ def effect_call(func: Callable, image_params: tuple[str, ...], reads_half: bool 
         except TypeError:
             return func(*args, **kwargs)  # Python's own message for a wrong call
         b = _Boundary(reads_half)
+        b.narrow = _NARROW.get()
         for name in image_params:
             v = bound.arguments.get(name)
             if v is not None:

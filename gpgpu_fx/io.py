@@ -787,10 +787,16 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes | None = None, *,
     and the temporary is removed.
     """
     path = Path(path)
-    if path.is_dir():
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        st = None
+    except OSError as exc:  # a name too long, a parent that is a file
+        raise _failed(path, _reason(exc), False) from None
+    if st is not None and stat.S_ISDIR(st.st_mode):
         raise ImageIOError(f"cannot write {path}: it is a folder")
     check_regular(path, "write")
-    existed = path.exists()
+    existed = st is not None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
@@ -806,14 +812,7 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes | None = None, *,
         _Temps.paths.add(str(tmp))
     try:
         try:
-            if fill is not None:
-                size = fill(fd, str(tmp))
-            else:
-                view = memoryview(data)
-                size = len(view)
-                off = 0
-                while off < size:
-                    off += os.write(fd, view[off:])
+            size = fill(fd, str(tmp)) if fill is not None else _write_bytes(fd, data)
             os.fsync(fd)
         finally:
             os.close(fd)
@@ -854,6 +853,15 @@ def _fsync_dir(folder: Path) -> None:
         pass  # some file systems cannot sync a folder; the rename itself is atomic
     finally:
         os.close(fd)
+
+
+def _write_bytes(fd: int, data: bytes) -> int:
+    """Write all of ``data`` to ``fd``, every write checked (a short write continues)."""
+    view = memoryview(data)
+    off = 0
+    while off < len(view):
+        off += os.write(fd, view[off:])
+    return len(view)
 
 
 def _copy_fd(src: int, dst: int, size: int) -> int:

@@ -133,7 +133,7 @@ def default_index() -> int | None:
 
 # work units (the caller's estimate, e.g. pixels x points tested) one slice of
 # Device.launch_sliced holds: a fraction of a second on a CPU device
-SLICE_WORK = 2**27
+SLICE_WORK = 2**26
 
 
 @dataclass

@@ -6,7 +6,7 @@ import argparse
 import sys
 
 from ..common import command_parser
-from .run import add_pipeline_args, add_write_args, load_pipeline
+from .run import add_pipeline_args, add_write_args, load_pipeline, note_views
 
 EPILOG = """examples:
   gpgpu-fx batch samples/pipelines/ssao_composite_mlaa.toml 'in/shot.#.exr' \\
@@ -100,7 +100,8 @@ def _check_channels(pipe, tasks) -> None:
         try:
             pipe.check_files(first.inputs, pipe.plan().inputs)
         except ImageIOError:
-            pass
+            return
+        note_views(pipe, first.inputs)
 
 
 def run(args: argparse.Namespace) -> int:

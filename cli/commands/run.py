@@ -53,6 +53,32 @@ def load_pipeline(args: argparse.Namespace):
     return pipe
 
 
+def note_views(pipe, paths, outputs=None) -> None:
+    """Say on stderr which part an input reads when its file holds several views and the
+    pipeline does not name one (``--set NAME.part=...`` picks another)."""
+    import sys
+
+    from gpgpu_fx.errors import GpgpuFxError
+    from gpgpu_fx.io import image_info, resolve_channels
+
+    for name in pipe.plan(outputs).inputs:
+        d = pipe.inputs[name]
+        if d.part is not None or d.file >= len(paths):
+            continue
+        try:
+            info = image_info(paths[d.file])
+            views = [p.view for p in info.parts if p.view]
+            if len(set(views)) < 2:
+                continue
+            pi, _ = resolve_channels(paths[d.file], d.channels, None)
+        except GpgpuFxError:
+            continue  # the run itself reports it
+        part = info.parts[pi]
+        print(f"note: input {name!r} reads part {pi} {part.name!r} (view {part.view!r}) of "
+              f"{paths[d.file]}; pick another view's part with --set {name}.part=NAME",
+              file=sys.stderr)
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = command_parser(
         sub, "run", help="run a pipeline of effects (TOML) on one frame",
@@ -73,6 +99,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     pipe = load_pipeline(args)
+    note_views(pipe, args.inputs, args.only)
     if args.explain:
         print(pipe.plan(args.only).explain())
     res = pipe.run_files(args.inputs, args.output, outputs=args.only)

@@ -128,8 +128,9 @@ def write_json(rows: list[BenchRecord], ctx: BenchContext, path: str | Path) -> 
         "failures": [asdict(f) for f in ctx.failures],
         "notes": ctx.notes,
     }
-    Path(path).parent.mkdir(parents=True, exist_ok=True)
-    Path(path).write_text(json.dumps(data, indent=1, default=float))
+    from ..io import atomic_write_text
+
+    atomic_write_text(path, json.dumps(data, indent=1, default=float))  # whole or untouched
 
 
 def _finite(v) -> bool:
@@ -157,10 +158,15 @@ def chart(rows: list[BenchRecord], ctx: BenchContext, path: str | Path) -> list[
     written: list[Path] = []
 
     def save(fig, p: Path) -> None:
+        import io as _bytes_io
+
+        from ..io import atomic_write_bytes
+
         fig.tight_layout()
-        p.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(p, dpi=110)
+        buf = _bytes_io.BytesIO()
+        fig.savefig(buf, dpi=110, format="png")
         plt.close(fig)
+        atomic_write_bytes(p, buf.getvalue())  # whole or untouched
         written.append(p)
 
     def draw(ax, eff: str) -> None:

@@ -292,9 +292,11 @@ def cellular(
     out = DeviceImage.empty((h, w), np.float32, dev, host_backed=not to_device)
     gsz, lsz, chunk = _grid_layout(w, h, dev)
     sx, sy = np.float32(st.cx / w), np.float32(st.cy / h)
-    dev.launch(st.kernel("cellular_grid"), gsz, lsz, out.buffer, st.scratch, np.int32(w),
-               np.int32(h), np.int32(chunk), *st.ints, sx, sy, *st.rest,
-               label=f"cellular {search}")
+    # sliced by rows so Ctrl-C stops a long (brute) search within about a slice
+    work = h * w * (st.cx * st.cy if search == "brute" else 25)
+    dev.launch_sliced(st.kernel("cellular_grid"), gsz, lsz, out.buffer, st.scratch, np.int32(w),
+                      np.int32(h), np.int32(chunk), *st.ints, sx, sy, *st.rest, work=work,
+                      label=f"cellular {search}")
     st.done()
     if normalize:
         red = reduce_buffer(out.buffer, h * w, 1, np.float32, dev, count_nan=False)

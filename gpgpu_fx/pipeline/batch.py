@@ -295,6 +295,7 @@ def _worker_setup(cores: int) -> str:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
     except ValueError:  # not the worker's main thread
         pass
+    _quiet_stderr()
     for k, v in pocl_env(cores).items():
         os.environ.setdefault(k, v)
     try:
@@ -329,6 +330,25 @@ def _dask_frame(pdict: dict, task: FrameTask, resume: bool, cores: int) -> Frame
         r = FrameResult(task.frame, "failed", _error_text(exc))
     r.worker = worker
     return r
+
+
+_QUIETED = False
+
+
+def _quiet_stderr() -> None:
+    """Point a local worker's stderr at /dev/null (once): what a worker has to say comes
+    back in its FrameResult, and a compiler or Dask message from a worker being shut down
+    must not reach the user's terminal. ``GPGPU_FX_DEBUG=1`` keeps it."""
+    global _QUIETED
+    if _QUIETED or os.environ.get("GPGPU_FX_DEBUG") or not os.environ.get("GPGPU_FX_LOCAL_WORKER"):
+        return
+    try:
+        fd = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(fd, 2)
+        os.close(fd)
+        _QUIETED = True
+    except OSError:
+        pass
 
 
 def _cores_per_worker(client) -> dict[str, int]:
@@ -367,7 +387,7 @@ def run_dask(pipeline: Pipeline, tasks: Sequence[FrameTask], scheduler: str = "d
         try:
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                    dashboard_address=None, silence_logs=logging.CRITICAL,
-                                   env=pocl_env(cores))
+                                   env={**pocl_env(cores), "GPGPU_FX_LOCAL_WORKER": "1"})
         finally:
             _restore_sigint(old)
         client = Client(cluster)

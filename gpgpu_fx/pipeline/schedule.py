@@ -27,7 +27,7 @@ import numpy as np
 
 from .. import registry
 from ..errors import UsageError
-from ..image import DeviceImage, aligned_empty
+from ..image import DeviceImage, aligned_empty, keep_float
 from ..runtime import Device, cl, event_ms, get_device
 from .graph import OutputDecl, Pipeline, check_template
 
@@ -369,7 +369,7 @@ def execute(plan: Plan, inputs: dict[str, Any], device: Device | None = None, fr
                 download((name, "image"), img)
         ns = NodeStat(step.node, step.spec.name)
         h0 = time.perf_counter()
-        with dev.record() as rec:
+        with dev.record() as rec, keep_float():  # intermediates stay float32; files go back to half
             res = step.call(values, dev)
             res = res if len(step.produces) > 1 else (res,)
             if len(res) != len(step.produces):
@@ -471,6 +471,13 @@ def _default_names(n: int) -> list[str]:
     return {1: ["Y"], 3: ["R", "G", "B"], 4: ["R", "G", "B", "A"]}.get(n, [f"C{i}" for i in range(n)])
 
 
+def _half_source(plan: Plan, o: OutputDecl, metas: dict) -> bool:
+    """Whether the input an output descends from is stored as half in its file."""
+    src = _origin(plan, plan.out_keys[o.key])
+    meta = metas.get(src) if src else None
+    return bool(meta is not None and meta.formats and all(f == "half" for f in meta.formats))
+
+
 def channel_names(plan: Plan, o: OutputDecl, arr: np.ndarray, metas: dict) -> list[str]:
     """Declared names, else the origin input's names when the count matches, else defaults."""
     n = 1 if arr.ndim == 2 else arr.shape[2]
@@ -501,6 +508,8 @@ def output_images(plan: Plan, outputs: dict[str, np.ndarray], metas: dict,
             a = np.asarray(outputs[o.key])
             if o.dtype:
                 a = a.astype(_NP_DTYPES[o.dtype])
+            elif a.dtype == np.float32 and _half_source(plan, o, metas):
+                a = a.astype(np.float16)  # half in, half out
             names += channel_names(plan, o, a, metas)
             arrays.append(a if a.ndim == 3 else a[:, :, None])
         shapes = {a.shape[:2] for a in arrays}
