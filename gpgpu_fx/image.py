@@ -38,6 +38,7 @@ import numpy as np
 from .errors import UsageError
 from .runtime import Device, chunk_grid, cl, get_device
 
+_IMAGE_TYPES = tuple(np.dtype(t) for t in (np.uint8, np.uint16, np.float16, np.float32, np.float64))
 _CONVERT = {(np.dtype(np.float16), np.dtype(np.float32)): "half_to_float",
             (np.dtype(np.float32), np.dtype(np.float16)): "float_to_half"}
 
@@ -351,8 +352,18 @@ class _Boundary:
                 return w
             return v
         if isinstance(v, (np.ndarray, list, tuple)) or hasattr(v, "__array__"):
-            a = np.asarray(v)
-            if a.dtype.kind in "fiub" and a.ndim in (2, 3) and a.size == 0:
+            try:
+                a = np.asarray(v)
+            except (ValueError, TypeError):  # a ragged list
+                raise UsageError(f"{name} must be an image (an H x W or H x W x C array), "
+                                 f"got {type(v).__name__}") from None
+            if a.ndim not in (2, 3):
+                raise UsageError(f"{name} must be H x W or H x W x C, got shape {a.shape}")
+            if a.dtype not in _IMAGE_TYPES:
+                hint = "; convert with .astype(np.float32)" if a.dtype.kind in "iub" else ""
+                raise UsageError(f"{name} of dtype {a.dtype} is not an image type (uint8, uint16, "
+                                 f"float16, float32 or float64){hint}")
+            if a.size == 0:
                 raise UsageError(f"{name} is empty (shape {a.shape}); give an image with pixels")
             if a.dtype == np.float64:
                 return a.astype(np.float32)
@@ -360,7 +371,8 @@ class _Boundary:
                 self.half |= primary
                 return a.astype(np.float32)
             return v if isinstance(v, np.ndarray) else a  # an Image keeps its .meta
-        return v
+        raise UsageError(f"{name} must be an image (numpy array, DeviceImage or pyopencl array), "
+                         f"got {type(v).__name__}")
 
     def give(self, res: Any) -> Any:
         if isinstance(res, tuple):
@@ -398,11 +410,16 @@ def _adapted(meta, n: int, defaults):
     return meta.with_channels(meta.channels if len(meta.channels) == n else defaults(n))
 
 
-def effect_call(func: Callable, image_params: tuple[str, ...], reads_half: bool = False) -> Callable:
+def effect_call(func: Callable, image_params: tuple[str, ...], reads_half: bool = False,
+                check: Callable | None = None) -> Callable:
     """``func`` called through the shared effect boundary (module docs): metadata passed
     on, half widened and narrowed back unless ``reads_half``, float64 and pyopencl arrays
-    taken, empty images refused. The registry wraps every effect with it once."""
+    taken, empty images refused, and (with ``check(name, value) -> value``, the registry's
+    :meth:`~gpgpu_fx.registry.EffectSpec.check_param`) every other parameter checked
+    against its annotation: a wrong type is a one-line UsageError naming it. The
+    registry wraps every effect with it once."""
     sig = inspect.signature(func)
+    skip = set(image_params) | {"device"}
 
     @functools.wraps(func)
     def call(*args, **kwargs):
@@ -410,6 +427,11 @@ def effect_call(func: Callable, image_params: tuple[str, ...], reads_half: bool 
             bound = sig.bind(*args, **kwargs)
         except TypeError:
             return func(*args, **kwargs)  # Python's own message for a wrong call
+        if check is not None:
+            for name, v in bound.arguments.items():
+                if name not in skip and sig.parameters[name].kind not in (
+                        inspect.Parameter.VAR_POSITIONAL, inspect.Parameter.VAR_KEYWORD):
+                    bound.arguments[name] = check(name, v)
         b = _Boundary(reads_half)
         b.narrow = _NARROW.get()
         for name in image_params:

@@ -253,7 +253,9 @@ def image_info(path: str | os.PathLike) -> FileInfo:
 def _split(channels: str | Sequence[str]) -> list[str]:
     if isinstance(channels, str):
         return [c.strip() for c in channels.split(",") if c.strip()]
-    return [str(c) for c in channels]
+    if not isinstance(channels, (list, tuple)) or not all(isinstance(c, str) for c in channels):
+        raise UsageError(f"channels must be names: a string 'R,G,B' or a list of strings, got {channels!r}")
+    return list(channels)
 
 
 def _resolve(specs: list, path, channels, part) -> tuple[int, list[int]]:
@@ -266,8 +268,11 @@ def _resolve(specs: list, path, channels, part) -> tuple[int, list[int]]:
                 raise ChannelError(f"{path} has {len(specs)} part(s); part index {pi} is out of range")
         elif part in names:
             pi = names.index(part)
+        elif isinstance(part, str):
+            listing = ", ".join(repr(n) if n else f"{i} (unnamed)" for i, n in enumerate(names))
+            raise ChannelError(f"{path} has no part {part!r}; its parts: {listing}")
         else:
-            raise ChannelError(f"{path} has no part {part!r}; parts: {', '.join(str(n) for n in names)}")
+            raise UsageError(f"part must be a name or an index, got {part!r}")
         candidates = [pi]
     else:
         candidates = list(range(len(specs)))
@@ -392,8 +397,8 @@ def read_image(path: str | os.PathLike, channels: str | Sequence[str] | None = N
         fmts = _formats(spec)
         sel_fmts = [fmts[i] for i in idx]
         if dtype is not None:
-            np_dt = np.dtype(dtype)
-            fmt = _OIIO_OF.get(np_dt, "float")
+            np_dt = np.dtype(_NP_OF[pixel_type(dtype)])
+            fmt = _OIIO_OF[np_dt]
         else:
             kinds = set(sel_fmts)
             fmt = sel_fmts[0] if len(kinds) == 1 and sel_fmts[0] in _NP_OF else "float"

@@ -21,6 +21,8 @@ import typing
 from dataclasses import dataclass, field
 from typing import Any, Callable, Literal, Union
 
+import numpy as np
+
 from .errors import UsageError
 
 
@@ -127,9 +129,12 @@ def register(
             and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)
         }
         doc = (inspect.getdoc(func) or "").split("\n\n")[0]
-        wrapped = effect_call(func, tuple(inputs) + tuple(optional_inputs), reads_half)
-        _REGISTRY[name] = EffectSpec(name, wrapped, tuple(inputs), tuple(outputs), params,
-                                     tuple(optional_inputs), pointwise, doc)
+        spec = EffectSpec(name, func, tuple(inputs), tuple(outputs), params,
+                          tuple(optional_inputs), pointwise, doc)
+        wrapped = effect_call(func, tuple(inputs) + tuple(optional_inputs), reads_half,
+                              check=spec.check_param)
+        spec.func = wrapped
+        _REGISTRY[name] = spec
         return wrapped
 
     return deco
@@ -170,6 +175,8 @@ def _coerce(value: Any, tp: Any) -> tuple[bool, Any]:
         return (value in typing.get_args(tp)), value
     if tp is type(None):
         return value is None, value
+    if isinstance(value, np.generic):  # numpy scalars count as the Python values they hold
+        value = value.item()
     if tp is bool:
         return isinstance(value, bool), value
     if tp is int:
@@ -182,7 +189,10 @@ def _coerce(value: Any, tp: Any) -> tuple[bool, Any]:
         return False, value
     if tp is float:
         if isinstance(value, (int, float)) and not isinstance(value, bool):
-            return True, float(value)
+            try:
+                return True, float(value)
+            except OverflowError:  # an int beyond float's range
+                return False, value
         return False, value
     if tp is str:
         return isinstance(value, str), value

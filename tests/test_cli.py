@@ -7,7 +7,7 @@ import numpy as np
 import gpgpu_fx
 from gpgpu_fx.reference.grayscale import grayscale as ref_grayscale
 
-from .conftest import run_cli
+from .conftest import ROOT, run_cli
 
 
 def _one_line_error(proc, code=1):
@@ -111,3 +111,60 @@ def test_bench_json_and_chart(tmp_path):
         if not r["baseline"]:
             assert r["device_ms"] > 0 and r["error"] <= 1.0
     assert (tmp_path / "b.png").stat().st_size > 1000
+
+
+# -- #18: what used to be an untyped exception or a silent wrong result --------------------
+
+def test_bad_values_are_usage_errors_exit_2(tmp_path, blender_gbuffer):
+    """Each case of the careless-user report: one line, exit 2, never an untyped error."""
+    house = str(ROOT / "samples" / "house.png")
+    pipe = str(ROOT / "samples" / "pipelines" / "grayscale_mlaa.toml")
+    (tmp_path / "bin.toml").write_bytes(bytes(range(256)))
+    (tmp_path / "n5.toml").write_text("nodes = 5\n")
+    (tmp_path / "tpl.toml").write_text('[inputs.a]\n[[outputs]]\nsource = "a"\nfile = "{out.__class__.__mro__}.png"\n')
+    (tmp_path / "empty.npy").write_bytes(b"")
+    (tmp_path / "h1.ply").write_text("ply\nformat ascii 1.0\nelement vertex x\nend_header\n")
+    (tmp_path / "h5.ply").write_text("ply\nformat ascii 1.0\nelement vertex 5\nproperty float x\n"
+                                     "property float y\nproperty float z\nend_header\n1 2 3\n")
+    out = str(tmp_path / "o.png")
+    cases = [
+        ("ssao", str(blender_gbuffer), "-o", str(tmp_path / "a.exr"), "--seed", "-1"),
+        ("ssao", str(blender_gbuffer), "-o", str(tmp_path / "a.exr"), "--error-budget", "-1", "--quality", "auto"),
+        ("ssao", str(blender_gbuffer), "-o", str(tmp_path / "a.exr"), "--error-budget", "nan", "--quality", "auto"),
+        ("ssao", str(blender_gbuffer), "-o", str(tmp_path / "a.exr"), "--depth", "ViewLayer.Position"),
+        ("mlaa", house, "-o", out, "--max-search", "99999999999"),
+        ("run", pipe, house, "-o", out, "--set", "aa.max_search=1e20"),
+        ("noise", "--dynamic", "-o", str(tmp_path / "n.#.png"), "--frames", ""),
+        ("noise", "--dynamic", "-o", str(tmp_path / "n.#.png"), "--frames", "1.5-3"),
+        ("batch", pipe, str(tmp_path / "x.#.png"), "-o", str(tmp_path / "y.#.png"), "--frames", "1", "--workers", "0"),
+        ("run", str(tmp_path / "bin.toml"), house, "-o", out),
+        ("run", str(tmp_path / "n5.toml"), house, "-o", out),
+        ("run", str(tmp_path / "tpl.toml"), house, "-o", out),
+        ("bounds", str(tmp_path / "empty.npy")),
+        ("bounds", str(tmp_path / "h1.ply")),
+        ("bounds", str(tmp_path / "h5.ply")),
+    ]
+    for args in cases:
+        line = _one_line_error(run_cli(*args), code=2)
+        assert "GPGPU_FX_DEBUG" not in line, (args, line)
+    assert not list(tmp_path.glob("*.png")) and not list(tmp_path.glob("*__class__*"))
+
+
+def test_mlaa_depth_threshold_reaches_the_effect(tmp_path):
+    rng = np.random.default_rng(5)
+    z = np.repeat(np.repeat(rng.uniform(1, 2, (6, 8)), 6, 0), 6, 1).astype(np.float32)
+    rgb = np.repeat(z[..., None], 3, 2) / 2
+    gpgpu_fx.write_image(tmp_path / "z.exr", np.concatenate([rgb, z[..., None]], 2), channels=["R", "G", "B", "Z"])
+    outs = []
+    for t in ("0.1", "0.9"):
+        o = tmp_path / f"aa{t}.exr"
+        r = run_cli("mlaa", str(tmp_path / "z.exr"), "-o", str(o), "--edges", "depth", "--channels", "R,G,B",
+                    "--depth-threshold", t)
+        assert r.returncode == 0, r.stderr
+        outs.append(np.asarray(gpgpu_fx.read_image(o)))
+    want = [gpgpu_fx.mlaa(rgb, edges="depth", depth=z, depth_threshold=t) for t in (0.1, 0.9)]
+    assert not np.array_equal(outs[0], outs[1])
+    for got, w in zip(outs, want):
+        np.testing.assert_array_equal(got, w)
+    _one_line_error(run_cli("mlaa", str(tmp_path / "z.exr"), "-o", str(tmp_path / "x.exr"), "--edges", "depth",
+                            "--channels", "R,G,B", "--depth-threshold", "-5"), code=2)

@@ -147,6 +147,10 @@ class Pipeline:
         self._new_name(name)
         if not isinstance(file, int) or isinstance(file, bool) or file < 0:
             raise UsageError(f"{self.name}: input {name!r}: file must be an index >= 0, got {file!r}")
+        if not (channels is None or isinstance(channels, str) or (
+                isinstance(channels, (list, tuple)) and all(isinstance(c, str) for c in channels))):
+            raise UsageError(f"{self.name}: input {name!r}: channels must be a string such as "
+                             f"\"R,G,B\" or a list of names, got {channels!r}")
         self.inputs[name] = InputDecl(name, channels if channels is None or isinstance(channels, str)
                                       else list(channels), part, file, dtype)
         return self
@@ -341,6 +345,12 @@ class Pipeline:
                     raise UsageError(f"{where}: {k!r} is an image input; put it under inputs")
                 d.params[k] = spec.check_param(k, v, where)
         for d in self.inputs.values():
+            if d.channels is not None and not (isinstance(d.channels, str) or (
+                    isinstance(d.channels, list) and all(isinstance(c, str) for c in d.channels))):
+                raise UsageError(f"{self.name}: input {d.name!r}: channels must be a string such as "
+                                 f"\"R,G,B\" or a list of names, got {d.channels!r}")
+            if d.part is not None and (isinstance(d.part, bool) or not isinstance(d.part, (str, int))):
+                raise UsageError(f"{self.name}: input {d.name!r}: part must be a name or an index, got {d.part!r}")
             if not isinstance(d.file, int) or isinstance(d.file, bool) or d.file < 0:
                 raise UsageError(f"{self.name}: input {d.name!r}: file must be an index >= 0, got {d.file!r}")
             if d.dtype is not None and d.dtype not in ("float32", "float16", "uint8", "uint16"):
@@ -352,6 +362,12 @@ class Pipeline:
         for o in self.outputs:
             if not isinstance(o.source, str):
                 raise UsageError(f"{self.name}: an output's source must name a node, got {o.source!r}")
+            if o.channels is not None and not (isinstance(o.channels, str) or (
+                    isinstance(o.channels, list) and all(isinstance(c, str) for c in o.channels))):
+                raise UsageError(f"{self.name}: output {o.key!r}: channels must be a string such as "
+                                 f"\"AO\" or a list of names, got {o.channels!r}")
+            if o.name is not None and not isinstance(o.name, str):
+                raise UsageError(f"{self.name}: output name must be a string, got {o.name!r}")
             if not isinstance(o.file, str):
                 raise UsageError(f"{self.name}: output {o.key!r}: file must be a template string, got {o.file!r}")
             check_template(o.file, f"{self.name}: output {o.key!r}")
