@@ -157,6 +157,15 @@ class DeviceImage:
         return img
 
     @classmethod
+    def copied(cls, arr: np.ndarray, device: Device | None = None) -> "DeviceImage":
+        """A device copy of ``arr`` made before this returns (``COPY_HOST_PTR``): the
+        array may be freed or changed at once, whatever is still queued."""
+        device = device or get_device()
+        arr = np.ascontiguousarray(arr)
+        buf = cl.Buffer(device.context, cl.mem_flags.READ_WRITE | cl.mem_flags.COPY_HOST_PTR, hostbuf=arr)
+        return cls(arr.shape, arr.dtype, device, buffer=buf, meta=_meta_of(arr))
+
+    @classmethod
     def from_cl_array(cls, arr, device: Device | None = None) -> "DeviceImage":
         """A ``pyopencl.array.Array`` as a DeviceImage: its buffer, without a copy, when it
         is C-contiguous, starts at offset 0 and lives in ``device``'s context; otherwise
@@ -260,8 +269,17 @@ class EffectIO:
         self.device = self.image.device
 
     def input(self, img: Any, name: str = "image") -> DeviceImage:
-        """Bring a further input to the same device."""
-        return _on_device(img, self.device, name)
+        """Bring a further input to the same device. When the call returns a DeviceImage
+        (it does not wait for its kernels), a numpy input is copied now rather than
+        wrapped: a temporary array could otherwise be freed before a kernel reads it."""
+        if self.numpy_in or isinstance(img, DeviceImage) or _is_cl_array(img):
+            return _on_device(img, self.device, name)
+        arr = np.asarray(img)
+        if arr.ndim not in (2, 3):
+            raise UsageError(f"{name} must be H x W or H x W x C, got shape {arr.shape}")
+        if arr.size == 0:
+            raise UsageError(f"{name} is empty (shape {arr.shape})")
+        return DeviceImage.copied(arr, self.device)
 
     def output(self, shape, dtype, zero: bool = False) -> DeviceImage:
         return DeviceImage.empty(shape, dtype, self.device, zero=zero, host_backed=self.numpy_in)

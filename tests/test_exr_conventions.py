@@ -279,3 +279,20 @@ def test_device_image_interop(t08):
     for fn in (gpgpu_fx.grayscale, gpgpu_fx.mlaa, gpgpu_fx.normals_from_position, gpgpu_fx.position_from_depth):
         with pytest.raises(UsageError, match="empty"):
             fn(np.zeros((0, 5, 3), np.float32))
+
+
+def test_numpy_input_beside_a_device_image_outlives_the_call():
+    """A DeviceImage call returns before its kernels run: a temporary numpy input given
+    beside it is copied, not wrapped, so freeing it cannot change the result."""
+    from gpgpu_fx.image import DeviceImage
+
+    img = np.random.default_rng(0).random((120, 160, 3)).astype(np.float16)
+    d = DeviceImage.from_numpy(img)
+    want = gpgpu_fx.composite_ao(img.astype(np.float32), np.zeros((120, 160), np.float32)).astype(np.float16)
+    outs = []
+    for _ in range(12):
+        outs.append(gpgpu_fx.composite_ao(d, np.zeros((120, 160), np.float32)))
+        junk = [np.full((120, 160), 1e4, np.float32) for _ in range(3)]  # reuses the freed memory
+        del junk
+    for o in outs:
+        np.testing.assert_array_equal(np.asarray(o), want)

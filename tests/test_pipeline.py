@@ -322,8 +322,11 @@ def test_beachball_depth_only(exr_images, tmp_path):
     img = read_image(out)
     assert img.meta.channels == ["R", "G", "B", "A", "AO"]
     assert img.meta.data_window == beauty.meta.data_window  # the part's window is kept
-    np.testing.assert_array_equal(img[..., 4], ao)
-    np.testing.assert_array_equal(img[..., :4], mlaa(composite_ao(beauty, ao)))
+    # half parts in, half out: the nodes compute in float32 (the half values widen exactly)
+    # and only the written file is rounded to half
+    assert img.dtype == np.float16
+    np.testing.assert_array_equal(img[..., 4], ao.astype(np.float16))
+    np.testing.assert_array_equal(img[..., :4], mlaa(composite_ao(beauty, ao)).astype(np.float16))
 
 
 def test_channels_named_in_file(gframe, tmp_path):
