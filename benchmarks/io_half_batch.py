@@ -12,7 +12,9 @@ alike), best of R:
 - ``half (the sample)``: the parts read and uploaded as half, float32 on the device,
   half files out;
 - ``half in, -d float out``: the sample with float output, to separate the file type
-  from the reading.
+  from the reading;
+- ``half, --compression piz`` and ``half, --compression dwaa``: the sample with another
+  compression than the source's zips.
 
 Prints frames per second, the ratio to the float run, the bytes written per frame and
 the mean read / device / write ms per frame. Needs ``../shared/data/openexr-images``.
@@ -53,7 +55,12 @@ def main() -> None:
     hf = Pipeline.from_toml(sample)
     hf.set_write(dtype="float")
     variants["half in, -d float out"] = hf
-    order = ["float (inputs read as float32)", "half (the sample)", "half in, -d float out"]
+    for comp in ("piz", "dwaa"):
+        v = Pipeline.from_toml(sample)
+        v.set_write(compression=comp)
+        variants[f"half, --compression {comp}"] = v
+    order = ["float (inputs read as float32)", "half (the sample)", "half in, -d float out",
+             "half, --compression piz", "half, --compression dwaa"]
     with tempfile.TemporaryDirectory(prefix="gfx-halfbench-") as td:
         td = Path(td)
         for f in range(1, a.frames + 1):

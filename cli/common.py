@@ -25,12 +25,17 @@ def parse_size(text: str) -> tuple[int, int]:
     return size
 
 
+def parse_number(text: str, conv, what: str):
+    """``conv(text)``, or an argparse error saying the text is not ``what``."""
+    try:
+        return conv(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not {what}") from None
+
+
 def finite_float(text: str) -> float:
     """An argparse type: a finite number (no nan, inf)."""
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    v = parse_number(text, float, "a number")
     if not math.isfinite(v):
         raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
     return v
@@ -46,10 +51,7 @@ def positive_float(text: str) -> float:
 
 def nonnegative_int(text: str) -> int:
     """An argparse type: an integer from 0 to 2^31 - 1 (what a kernel argument holds)."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    v = parse_number(text, int, "a whole number")
     if not 0 <= v < 2**31:
         raise argparse.ArgumentTypeError(f"{text!r} is out of range 0..2147483647")
     return v
@@ -59,12 +61,18 @@ def add_output(p: argparse.ArgumentParser, required: bool = True,
                help: str = "output file; the extension picks the format (.png, .jpg, .tif, .exr)") -> None:
     """``-o OUT`` plus oiiotool's ``-d TYPE`` and ``--compression NAME``."""
     p.add_argument("-o", "--output", required=required, metavar="OUT", help=help)
+    add_write_options(p, "the output file")
+
+
+def add_write_options(p: argparse.ArgumentParser, what: str) -> None:
+    """oiiotool's ``-d TYPE`` and ``--compression NAME`` for ``what`` (dest ``data_format``,
+    ``compression``; see :func:`write_kwargs`)."""
     p.add_argument("-d", "--data-format", dest="data_format", choices=DATA_FORMATS, default=None,
-                   metavar="TYPE", help="pixel type of the output file, as oiiotool -d: half, float, "
-                   "uint8, uint16 (default: the input's; half stays half)")
+                   metavar="TYPE", help=f"pixel type of {what}, as oiiotool -d: half, float, "
+                   "uint8, uint16 (default: the source's; half stays half)")
     p.add_argument("--compression", metavar="NAME", default=None,
-                   help="output compression, as oiiotool: EXR none, rle, zips, zip, piz, pxr24, b44, "
-                   "b44a, dwaa, dwab (zip:4 sets a level); default: the input's")
+                   help=f"compression of {what}, as oiiotool: EXR none, rle, zips, zip, piz, pxr24, "
+                   "b44, b44a, dwaa, dwab (zip:4 sets a level); default: the source's")
 
 
 def write_kwargs(args: argparse.Namespace) -> dict:

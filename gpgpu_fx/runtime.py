@@ -261,9 +261,10 @@ class Device:
         points tested); a launch of at most :data:`SLICE_WORK` is one plain launch. A
         longer one is enqueued slice by slice with global offsets (the kernel must use
         ``get_global_id`` and guard with its true sizes, as every kernel here does),
-        waiting for the slice before the last, so at most two are queued: Ctrl-C or a
-        signal stops it within about a slice instead of after the whole launch. Returns
-        the slices' events.
+        each after the one before has finished, so one is queued at a time: Ctrl-C or a
+        signal stops it within a slice instead of after the whole launch. A slice is at
+        least one local size of rows, which bounds how fine this can go. Returns the
+        slices' events.
         """
         gs = [int(g) for g in global_size]
         ls = [int(l) for l in local_size] if local_size is not None else [1] * len(gs)
@@ -276,6 +277,8 @@ class Device:
         with self._lock:
             kernel.set_args(*args)
         for start in range(0, gs[-1], per):
+            if events:
+                self.wait(events[-1])
             size = [*gs[:-1], min(per, gs[-1] - start)]
             size = [-(-g // l) * l for g, l in zip(size, ls)]
             offset = [0] * (len(gs) - 1) + [start]
@@ -285,8 +288,6 @@ class Device:
                                                  global_work_offset=offset)
             for rec in self._recorders:
                 rec.append((label or kernel.function_name, evt))
-            if events:
-                self.wait(events[-1])
             events.append(evt)
         return events
 
@@ -300,7 +301,7 @@ class Device:
         delay = 2e-5
         while event.command_execution_status > 0:  # CL_COMPLETE is 0, errors are negative
             time.sleep(delay)
-            delay = min(delay * 2, 0.01)
+            delay = min(delay * 2, 0.002)
         event.wait()  # raises for a failed command
 
     @contextmanager

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ..common import command_parser
+from ..common import parse_number, command_parser
 from .run import add_pipeline_args, add_write_args, load_pipeline, note_views
 
 EPILOG = """examples:
@@ -61,10 +61,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _at_least_one(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    v = parse_number(text, int, "a whole number")
     if not 1 <= v <= 1024:
         raise argparse.ArgumentTypeError(f"{text!r} must be from 1 to 1024")
     return v

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..common import DATA_FORMATS, command_parser
+from ..common import add_write_options, command_parser
 
 EPILOG = """examples:
   gpgpu-fx run samples/pipelines/ssao_composite_mlaa.toml shot.exr -o out.exr --stats
@@ -33,12 +33,7 @@ def add_pipeline_args(p: argparse.ArgumentParser) -> None:
 
 def add_write_args(p: argparse.ArgumentParser) -> None:
     """oiiotool's -d and --compression, for every output file of a pipeline."""
-    p.add_argument("-d", "--data-format", dest="data_format", choices=DATA_FORMATS, default=None,
-                   metavar="TYPE", help="pixel type of every output file, as oiiotool -d: half, "
-                   "float, uint8, uint16 (default: each output's own; half inputs give half)")
-    p.add_argument("--compression", metavar="NAME", default=None,
-                   help="compression of every output file, as oiiotool: EXR none, rle, zips, zip, "
-                   "piz, pxr24, b44, b44a, dwaa, dwab (default: the input's)")
+    add_write_options(p, "every output file")
 
 
 def load_pipeline(args: argparse.Namespace):
