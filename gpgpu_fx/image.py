@@ -343,7 +343,7 @@ def keep_float():
 class _Boundary:
     """One effect call's input normalisation and output finishing (see module docs)."""
 
-    def __init__(self, reads_half: bool):
+    def __init__(self, reads_half: bool | tuple[str, ...]):
         self.reads_half = reads_half
         self.meta = None
         self.half = False
@@ -354,6 +354,7 @@ class _Boundary:
         self.narrow = True
 
     def take(self, v: Any, name: str) -> Any:
+        native = self.reads_half is True or (isinstance(self.reads_half, tuple) and name in self.reads_half)
         primary = not self.primary_seen
         self.primary_seen = True
         if _is_cl_array(v):
@@ -363,7 +364,7 @@ class _Boundary:
             self.meta = _meta_of(v)
         if isinstance(v, DeviceImage):
             self.given.add(id(v))
-            if v.dtype == np.float16 and not self.reads_half:
+            if v.dtype == np.float16 and not native:
                 self.half |= primary
                 w = v.astype(np.float32)
                 self.temps.append(w)
@@ -385,7 +386,7 @@ class _Boundary:
                 raise UsageError(f"{name} is empty (shape {a.shape}); give an image with pixels")
             if a.dtype == np.float64:
                 return a.astype(np.float32)
-            if a.dtype == np.float16 and not self.reads_half:
+            if a.dtype == np.float16 and not native:
                 self.half |= primary
                 return a.astype(np.float32)
             return v if isinstance(v, np.ndarray) else a  # an Image keeps its .meta
@@ -428,7 +429,7 @@ def _adapted(meta, n: int, defaults):
     return meta.with_channels(meta.channels if len(meta.channels) == n else defaults(n))
 
 
-def effect_call(func: Callable, image_params: tuple[str, ...], reads_half: bool = False,
+def effect_call(func: Callable, image_params: tuple[str, ...], reads_half: bool | tuple[str, ...] = False,
                 check: Callable | None = None) -> Callable:
     """``func`` called through the shared effect boundary (module docs): metadata passed
     on, half widened and narrowed back unless ``reads_half``, float64 and pyopencl arrays

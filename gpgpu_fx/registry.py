@@ -95,7 +95,7 @@ def register(
     outputs: tuple[str, ...] = ("image",),
     optional_inputs: tuple[str, ...] = (),
     pointwise: bool = False,
-    reads_half: bool = False,
+    reads_half: bool | tuple[str, ...] = False,
 ) -> Callable:
     """Decorator: register ``func`` as effect ``name``; returns ``func`` called through
     the shared effect boundary (:func:`gpgpu_fx.image.effect_call`: metadata passed on,
@@ -113,9 +113,10 @@ def register(
     pointwise
         True when each output pixel depends only on the same input pixel (fusable).
     reads_half
-        True when the effect's kernels read and write float16 themselves; otherwise
-        half inputs are widened to float32 on the device and float32 outputs narrowed
-        back, so every effect takes half images.
+        True when the effect's kernels read and write float16 themselves (a tuple: only
+        those image inputs); other half inputs are widened to float32 on the device and,
+        when the first input was widened, float32 outputs narrowed back, so every effect
+        takes half images.
     """
 
     def deco(func: Callable) -> Callable:

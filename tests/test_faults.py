@@ -27,7 +27,7 @@ from gpgpu_fx import io as gio
 from gpgpu_fx.errors import ImageIOError
 from gpgpu_fx.pipeline import batch as B
 from gpgpu_fx.pipeline.testdata import write_frames
-from tests.conftest import ROOT, run_cli
+from tests.conftest import ROOT, cli_argv, cli_env, run_cli
 
 SSAO = ROOT / "samples" / "pipelines" / "ssao_composite_mlaa.toml"
 HOUSE = ROOT / "samples" / "house.png"
@@ -326,9 +326,9 @@ def test_signal_mid_batch(long_seq, tmp_path, sig, code):
     """A signal while frames are in flight: one 'interrupted' line, exit 128 + signal, no
     temporary, every output there is whole; --resume does the rest."""
     out = tmp_path / "out"
-    args = [sys.executable, "-m", "gpgpu_fx.cli.main", "batch", str(SSAO), str(long_seq / "in" / "g.#.exr"),
+    args = [*cli_argv(), "batch", str(SSAO), str(long_seq / "in" / "g.#.exr"),
             "-o", str(out / "o.#.exr"), "--frames", "1-24", "--no-progress"]
-    proc = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    proc = subprocess.Popen(args, cwd=tmp_path, env=cli_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True,  # a terminal's Ctrl-C reaches the whole group
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     t0 = time.time()
@@ -343,7 +343,7 @@ def test_signal_mid_batch(long_seq, tmp_path, sig, code):
     assert _temps(out) == []
     for p in done.values():
         assert np.asarray(gpgpu_fx.read_image(p)).shape == (180, 320, 5)
-    r = run_cli(*args[3:], "--resume")
+    r = run_cli(*args[len(cli_argv()):], "--resume")
     assert r.returncode == 0, r.stderr
     assert f"{24 - len(done)} frame(s) written, {len(done)} skipped" in r.stdout
 
@@ -352,10 +352,10 @@ def test_dask_interrupt_is_quiet(seq, tmp_path):
     """Ctrl-C on a Dask batch: the workers ignore it, the client shuts them down, one line."""
     pytest.importorskip("distributed")
     out = tmp_path / "out"
-    args = [sys.executable, "-m", "gpgpu_fx.cli.main", "batch", str(SSAO), str(seq / "in" / "g.#.exr"),
+    args = [*cli_argv(), "batch", str(SSAO), str(seq / "in" / "g.#.exr"),
             "-o", str(out / "o.#.exr"), "--frames", "1-6", "--no-progress", "--scheduler", "dask",
             "--workers", "2"]
-    proc = subprocess.Popen(args, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    proc = subprocess.Popen(args, cwd=tmp_path, env=cli_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     t0 = time.time()
@@ -392,9 +392,9 @@ def test_ctrl_c_during_kernel_exits_promptly(tmp_path):
     """Ctrl-C while a long brute-force cellular kernel runs: exit 130, one line, no output
     and no temporary (the host waits in slices and in interruptible sleeps)."""
     out = tmp_path / "c.exr"
-    proc = subprocess.Popen([sys.executable, "-m", "gpgpu_fx.cli.main", "cellular", "-o", str(out),
+    proc = subprocess.Popen([*cli_argv(), "cellular", "-o", str(out),
                              "--size", "2048x2048", "--cells", "200", "--search", "brute"],
-                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            cwd=tmp_path, env=cli_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     t0 = time.time()
@@ -420,11 +420,11 @@ def test_two_batches_share_a_folder(long_seq, tmp_path):
     """Two batches (and then a run with --resume beside a fresh one) write the same
     frames into one folder: both finish, every frame is right, no temporary is left."""
     out = tmp_path / "out"
-    base = [sys.executable, "-m", "gpgpu_fx.cli.main", "batch", str(SSAO), str(long_seq / "in" / "g.#.exr"),
+    base = [*cli_argv(), "batch", str(SSAO), str(long_seq / "in" / "g.#.exr"),
             "-o", str(out / "o.#.exr"), "--frames", "1-12", "--no-progress"]
     for second in ([], ["--resume"]):
         shutil.rmtree(out, ignore_errors=True)
-        procs = [subprocess.Popen(base + extra, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+        procs = [subprocess.Popen(base + extra, cwd=tmp_path, env=cli_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                   text=True) for extra in ([], second)]
         res = [p.communicate(timeout=300) for p in procs]
         for p, (so, se) in zip(procs, res):
