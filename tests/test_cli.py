@@ -164,9 +164,10 @@ def test_bad_values_are_usage_errors_exit_2(tmp_path, blender_gbuffer):
 
 
 def test_mlaa_depth_threshold_reaches_the_effect(tmp_path):
-    rng = np.random.default_rng(5)
-    z = np.repeat(np.repeat(rng.uniform(1, 2, (6, 8)), 6, 0), 6, 1).astype(np.float32)
-    rgb = np.repeat(z[..., None], 3, 2) / 2
+    yy, xx = np.mgrid[0:40, 0:48]
+    inside = (yy - 20) ** 2 + (xx - 24) ** 2 < 12 ** 2  # a disc at depth 1 before a wall at 1.6
+    z = np.where(inside, 1.0, 1.6).astype(np.float32)
+    rgb = np.repeat(np.where(inside, 0.9, 0.1)[..., None], 3, 2).astype(np.float32)
     gpgpu_fx.write_image(tmp_path / "z.exr", np.concatenate([rgb, z[..., None]], 2), channels=["R", "G", "B", "Z"])
     outs = []
     for t in ("0.1", "0.9"):

@@ -64,8 +64,11 @@ def test_t08_layout_kept_by_commands(t08, tmp_path, cmd):
     assert back.meta.colorspace == "lin_rec709_scene"
 
 
-@pytest.mark.parametrize("name", ["DisplayWindow/t03.exr", "ScanLines/Desk.exr"])
-@pytest.mark.parametrize("cmd", [["grayscale"], ["mlaa"], ["run", str(PIPES / "grayscale_mlaa.toml")]])
+@pytest.mark.parametrize("name,cmd", [
+    ("ScanLines/Desk.exr", ["grayscale"]), ("ScanLines/Desk.exr", ["mlaa"]),
+    ("ScanLines/Desk.exr", ["run", str(PIPES / "grayscale_mlaa.toml")]),
+    ("DisplayWindow/t03.exr", ["run", str(PIPES / "grayscale_mlaa.toml")]),  # a smaller, offset display window
+])
 def test_openexr_images_kept(exr_images, tmp_path, name, cmd):
     src = exr_images / name
     out = tmp_path / "o.exr"

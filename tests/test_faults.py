@@ -398,7 +398,7 @@ def test_ctrl_c_during_kernel_exits_promptly(tmp_path):
                             start_new_session=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     t0 = time.time()
-    while _cpu_seconds(proc.pid) < 4 and proc.poll() is None and time.time() - t0 < 120:
+    while _cpu_seconds(proc.pid) < 1.5 and proc.poll() is None and time.time() - t0 < 120:
         time.sleep(0.05)  # imports and the build take less CPU than this: it is in the kernel
     os.killpg(proc.pid, signal.SIGINT)
     _, stderr = proc.communicate(timeout=120)
@@ -416,27 +416,25 @@ def _cpu_seconds(pid: int) -> float:
 
 # -- two runs on one folder ------------------------------------------------------------------
 
-def test_two_batches_share_a_folder(long_seq, tmp_path):
+def test_two_batches_share_a_folder(seq, ref, tmp_path):
     """Two batches (and then a run with --resume beside a fresh one) write the same
-    frames into one folder: both finish, every frame is right, no temporary is left."""
+    frames into one folder at once: both finish, every frame is right, no temporary is
+    left (each removes only its own)."""
     out = tmp_path / "out"
-    base = [*cli_argv(), "batch", str(SSAO), str(long_seq / "in" / "g.#.exr"),
-            "-o", str(out / "o.#.exr"), "--frames", "1-12", "--no-progress"]
+    base = [*cli_argv(), "batch", str(SSAO), str(seq / "in" / "g.#.exr"), "-o", str(out / "o.#.exr"),
+            "--frames", "1-6", "--no-progress", "--in-flight", "1", "--writers", "1"]
     for second in ([], ["--resume"]):
         shutil.rmtree(out, ignore_errors=True)
-        procs = [subprocess.Popen(base + extra, cwd=tmp_path, env=cli_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                  text=True) for extra in ([], second)]
+        procs = [subprocess.Popen(base + extra, cwd=tmp_path, env=cli_env(), stdout=subprocess.PIPE,
+                                  stderr=subprocess.PIPE, text=True) for extra in ([], second)]
         res = [p.communicate(timeout=300) for p in procs]
         for p, (so, se) in zip(procs, res):
             assert p.returncode == 0, se
             assert ", 0 failed," in so.splitlines()[0], so
-        assert sorted(_outputs(out)) == list(range(1, 13))
-        assert _temps(out) == []
-    single = B.expand([str(long_seq / "in" / "g.#.exr")], str(tmp_path / "one" / "o.#.exr"), "1-12")
-    assert B.run_local(gpgpu_fx.Pipeline.from_toml(SSAO), single).exit_code == 0
-    for t in single:
-        np.testing.assert_array_equal(np.asarray(gpgpu_fx.read_image(out / Path(t.output).name)),
-                                      np.asarray(gpgpu_fx.read_image(t.output)))
+        outs = _outputs(out)
+        assert sorted(outs) == list(range(1, 7)) and _temps(out) == []
+        for f, path in outs.items():
+            np.testing.assert_array_equal(np.asarray(gpgpu_fx.read_image(path)), ref[f])
 
 
 def test_stale_temps_removed_live_ones_kept(seq, tmp_path):

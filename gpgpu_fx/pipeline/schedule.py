@@ -27,7 +27,7 @@ import numpy as np
 
 from .. import registry
 from ..errors import UsageError
-from ..image import DeviceImage, aligned_empty, keep_float
+from ..image import DeviceImage, _meta_of, aligned_empty, keep_float
 from ..runtime import Device, cl, event_ms, get_device
 from .graph import OutputDecl, Pipeline, check_template
 
@@ -345,8 +345,9 @@ def execute(plan: Plan, inputs: dict[str, Any], device: Device | None = None, fr
     def upload(arr: Any) -> DeviceImage:
         if isinstance(arr, DeviceImage):
             return arr
+        meta = _meta_of(arr)  # an input read from a file: effects see its colour space, windows
         arr = np.ascontiguousarray(np.asarray(arr))
-        img = DeviceImage(arr.shape, arr.dtype, dev)
+        img = DeviceImage(arr.shape, arr.dtype, dev, meta=meta)
         evt = cl.enqueue_copy(dev.queue, img.buffer, arr, is_blocking=False)
         pend.keep.append(arr)
         pend.transfer_events.append(evt)
@@ -433,7 +434,7 @@ def read_inputs(plan: Plan, paths: Sequence[str | Path]) -> HostInputs:
             raise UsageError(f"{plan.pipeline.name}: input {name!r} reads file {d.file} but "
                              f"{len(paths)} input file(s) were given")
         img = read_image(paths[d.file], d.channels, d.part, _NP_DTYPES.get(d.dtype) if d.dtype else None)
-        images[name] = np.asarray(img)
+        images[name] = img  # an Image: its .meta reaches the effects
         metas[name] = img.meta
     return HostInputs(images, metas, (time.perf_counter() - t0) * 1e3,
                       sum(a.nbytes for a in images.values()))
