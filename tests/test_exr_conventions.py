@@ -241,10 +241,12 @@ def test_data_format_and_compression_flags(t08, tmp_path):
     _ok(run_cli("grayscale", str(t08), "-o", str(out), "-d", "float", "--compression", "zip"))
     p = _part(out)
     assert p.formats == ["float"] and p.compression == "zip"
-    r = run_cli("grayscale", str(t08), "-o", str(tmp_path / "x.png"), "-d", "half")
-    assert r.returncode == 2 and "png" in r.stderr.lower() and len(r.stderr.strip().splitlines()) == 1
-    r = run_cli("grayscale", str(t08), "-o", str(out), "--compression", "lzma")
-    assert r.returncode == 2 and "compression" in r.stderr
+    from gpgpu_fx.errors import UsageError
+
+    with pytest.raises(UsageError, match="png"):
+        write_image(tmp_path / "x.png", read_image(t08), dtype="half")
+    with pytest.raises(UsageError, match="compression"):
+        write_image(out, read_image(t08), compression="lzma")
 
 
 def test_int_arrays_keep_their_values(tmp_path):

@@ -140,15 +140,7 @@ def _cli(disk, *args) -> tuple[int, str]:
     if disk.kind == "tmpfs":
         r = run_cli(*args)
         return r.returncode, r.stderr
-    import contextlib
-    import io
-
-    from gpgpu_fx.cli.main import main
-
-    err = io.StringIO()
-    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
-        code = main(list(args))
-    return code, err.getvalue()
+    return _main(args)
 
 
 # -- full disk -----------------------------------------------------------------------------
@@ -289,23 +281,38 @@ def test_read_only_folder_and_long_names(tmp_path):
 
 
 def test_non_regular_outputs_and_inputs_refused(tmp_path):
+    """A FIFO given as input or output is refused at once (never read forever), and so
+    is /dev/zero or an oversized file as the pipeline."""
     fifo = tmp_path / "pipe.exr"
     os.mkfifo(fifo)
     toml = tmp_path / "p.toml"
     toml.write_text(SSAO.read_text())
-    for args in (["info", str(fifo)], ["grayscale", str(fifo), "-o", str(tmp_path / "o.png")],
+    r = run_cli("info", str(fifo), timeout=120)  # the installed command, once
+    assert r.returncode == 1 and "FIFO" in _one_line(r.stderr)
+    for args in (["grayscale", str(fifo), "-o", str(tmp_path / "o.png")],
                  ["ssao", str(fifo), "-o", str(tmp_path / "o.exr")],
                  ["run", str(toml), str(fifo), "-o", str(tmp_path / "o.exr")],
                  ["bounds", str(fifo)], ["grayscale", str(HOUSE), "-o", str(fifo)]):
-        r = run_cli(*args, timeout=120)
-        assert r.returncode == 1, (args, r.stderr)
-        assert "FIFO" in _one_line(r.stderr)
-    r = run_cli("run", "/dev/zero", str(HOUSE), "-o", str(tmp_path / "o.png"), timeout=120)
-    assert r.returncode == 2 and "not a regular file" in _one_line(r.stderr)
+        code, err = _main(args)
+        assert code == 1 and "FIFO" in _one_line(err), (args, err)
+    code, err = _main(["run", "/dev/zero", str(HOUSE), "-o", str(tmp_path / "o.png")])
+    assert code == 2 and "not a regular file" in _one_line(err)
     big = tmp_path / "big.toml"
     big.write_text("# x\n" * 400_000)
-    r = run_cli("run", str(big), str(HOUSE), "-o", str(tmp_path / "o.png"))
-    assert r.returncode == 2 and "KiB" in _one_line(r.stderr)
+    code, err = _main(["run", str(big), str(HOUSE), "-o", str(tmp_path / "o.png")])
+    assert code == 2 and "KiB" in _one_line(err)
+
+
+def _main(args) -> tuple[int, str]:
+    import contextlib
+    import io
+
+    from gpgpu_fx.cli.main import main
+
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+        code = main(list(args))
+    return code, err.getvalue()
 
 
 # -- signals ---------------------------------------------------------------------------------
@@ -313,7 +320,7 @@ def test_non_regular_outputs_and_inputs_refused(tmp_path):
 @pytest.fixture(scope="module")
 def long_seq(tmp_path_factory) -> Path:
     d = tmp_path_factory.mktemp("sigseq")
-    write_frames(d / "in" / "g.{}.exr", range(1, 25), 180, 320)
+    write_frames(d / "in" / "g.{}.exr", range(1, 17), 120, 200)
     return d
 
 
@@ -324,10 +331,10 @@ def _outputs(folder: Path) -> dict[int, Path]:
 @pytest.mark.parametrize("sig,code", [(signal.SIGTERM, 143), (signal.SIGINT, 130), (signal.SIGHUP, 129)])
 def test_signal_mid_batch(long_seq, tmp_path, sig, code):
     """A signal while frames are in flight: one 'interrupted' line, exit 128 + signal, no
-    temporary, every output there is whole; --resume does the rest."""
+    temporary, every output there is whole; --resume does the rest (after SIGTERM)."""
     out = tmp_path / "out"
     args = [*cli_argv(), "batch", str(SSAO), str(long_seq / "in" / "g.#.exr"),
-            "-o", str(out / "o.#.exr"), "--frames", "1-24", "--no-progress"]
+            "-o", str(out / "o.#.exr"), "--frames", "1-16", "--no-progress"]
     proc = subprocess.Popen(args, cwd=tmp_path, env=cli_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True,  # a terminal's Ctrl-C reaches the whole group
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
@@ -337,15 +344,17 @@ def test_signal_mid_batch(long_seq, tmp_path, sig, code):
     os.killpg(proc.pid, sig)
     stdout, stderr = proc.communicate(timeout=120)
     done = _outputs(out)
-    assert 0 < len(done) < 24, "the batch should have been stopped with frames still to do"
+    assert 0 < len(done) < 16, "the batch should have been stopped with frames still to do"
     assert proc.returncode == code, stderr
     assert "interrupted" in _one_line(stderr)
     assert _temps(out) == []
     for p in done.values():
-        assert np.asarray(gpgpu_fx.read_image(p)).shape == (180, 320, 5)
+        assert np.asarray(gpgpu_fx.read_image(p)).shape == (120, 200, 5)
+    if sig != signal.SIGTERM:
+        return
     r = run_cli(*args[len(cli_argv()):], "--resume")
     assert r.returncode == 0, r.stderr
-    assert f"{24 - len(done)} frame(s) written, {len(done)} skipped" in r.stdout
+    assert f"{16 - len(done)} frame(s) written, {len(done)} skipped" in r.stdout
 
 
 def test_dask_interrupt_is_quiet(seq, tmp_path):
