@@ -214,7 +214,7 @@ def _prepare(image, depth, edges: str, device: Device | None):
     return io, src, d
 
 
-@register("mlaa", inputs=("image",), optional_inputs=("depth",))
+@register("mlaa", inputs=("image",), optional_inputs=("depth",), reads_half=("image",))
 def mlaa(
     image,
     threshold: float = 16,
