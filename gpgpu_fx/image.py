@@ -459,13 +459,33 @@ def effect_call(func: Callable, image_params: tuple[str, ...], reads_half: bool 
                 bound.arguments[name] = b.take(v, name)
         try:
             return b.give(func(*bound.args, **bound.kwargs))
-        except OverflowError as exc:  # an integer that does not fit the kernel's type
-            raise UsageError(_overflow(func.__name__, bound.arguments, exc)) from None
+        except Exception as exc:
+            # kernels enqueued before the failure may still read host memory that
+            # unwinding frees (zero-copy inputs): let them finish first
+            _settle(bound.arguments)
+            if isinstance(exc, OverflowError):  # an integer that does not fit the kernel's type
+                raise UsageError(_overflow(func.__name__, bound.arguments, exc)) from None
+            raise
         finally:
             b.release()
 
     call.__gfx_boundary__ = True
     return call
+
+
+def _settle(arguments: dict) -> None:
+    """Wait for the queues an effect call may have used (its images' devices, its
+    ``device`` argument, the default device if one exists)."""
+    from . import runtime
+
+    devices = {id(d): d for d in [arguments.get("device"), runtime._default]
+               if isinstance(d, Device)}
+    devices.update({id(v.device): v.device for v in arguments.values() if isinstance(v, DeviceImage)})
+    for d in devices.values():
+        try:
+            d.finish()
+        except Exception:  # noqa: BLE001 - the original error is the one to report
+            pass
 
 
 def _overflow(name: str, arguments: dict, exc: OverflowError) -> str:
