@@ -4,7 +4,9 @@ Shell blocks (```bash) run line by line, with the installed ``gpgpu-fx`` command
 scratch folder that holds a copy of the clone's ``samples/`` (what a user who cloned the
 repository has beside them); ``pip install`` lines are skipped (the suite runs in the
 installed environment) and so is the test command itself. ``gpgpu-fx bench`` lines run with
-``--quick`` appended to keep the suite fast: the command line is checked, not the figures.
+``--quick`` appended to keep the suite fast (the command line is checked, not the figures),
+and ``gpgpu-fx demo`` with ``--no-bench`` (its benchmarks are the README's ``bench --all``
+line, and CI runs the whole demo before the suite).
 Python blocks run in the same folder after the shell blocks of the same section.
 """
 
@@ -67,6 +69,9 @@ def test_readme_examples_run(scratch):
             assert argv[0] == "gpgpu-fx", f"README shell line is not a gpgpu-fx command: {cmd}"
             if argv[1] == "bench" and "--quick" not in argv:
                 argv.append("--quick")
+            if argv[1] == "demo" and "--no-bench" not in argv:
+                # its benchmarks are `bench --all` below (and CI runs the whole demo)
+                argv.append("--no-bench")
             proc = subprocess.run(gfx + argv[1:], cwd=scratch, env=env, capture_output=True,
                                   text=True, timeout=600)
             assert proc.returncode == 0, f"README command failed: {cmd}\n{proc.stderr}"
