@@ -18,7 +18,7 @@ from typing import Callable
 import numpy as np
 
 from ._paths import sample
-from .io import Image, ImageMeta, read_image, write_image, write_parts
+from .io import Image, ImageMeta, atomic_write_text, read_image, write_image, write_parts
 
 WIDTH, HEIGHT = 640, 360
 FOV_Y = 40.0
@@ -145,7 +145,7 @@ def run_demo(out_dir: str | Path = "gpgpu-fx-demo", bench: bool = True,
     for k in range(1, SEQUENCE + 1):  # a camera move the batch runner can chew on
         sk, ck = _scene(k)
         write_parts(out / "seq" / f"gbuffer.{k:04d}.exr", _gbuffer_parts(sk, ck, _beauty(sk, ck)))
-    res.images["sequence"] = out / "seq" / "gbuffer.####.exr"
+    res.images["sequence"] = out / "seq" / "gbuffer.#.exr"
 
     step("running the SSAO + composite + MLAA pipeline")
     pipe = Pipeline.from_toml(sample("pipelines", "ssao_composite_mlaa.toml"))
@@ -284,4 +284,4 @@ def _report(res: DemoResult, run, rows, charts: list[Path]) -> None:
             lines.append(f"| {r.effect} | {r.setting}{' (baseline)' if r.baseline else ''} | "
                          f"{fmt(r.device_ms)} | {fmt(r.e2e_ms)} | {fmt(r.error)} | {r.error_name} |")
         lines.append("")
-    res.report.write_text("\n".join(lines))
+    atomic_write_text(res.report, "\n".join(lines))

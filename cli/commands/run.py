@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..common import command_parser
+from ..common import add_write_options, command_parser
 
 EPILOG = """examples:
   gpgpu-fx run samples/pipelines/ssao_composite_mlaa.toml shot.exr -o out.exr --stats
@@ -31,15 +31,47 @@ def add_pipeline_args(p: argparse.ArgumentParser) -> None:
                    help="print per-node device time, bytes moved host<->device and peak device memory")
 
 
+def add_write_args(p: argparse.ArgumentParser) -> None:
+    """oiiotool's -d and --compression, for every output file of a pipeline."""
+    add_write_options(p, "every output file")
+
+
 def load_pipeline(args: argparse.Namespace):
-    """The pipeline with --set applied, validated."""
+    """The pipeline with --set, -d and --compression applied, validated."""
     from gpgpu_fx.pipeline import Pipeline
 
     pipe = Pipeline.from_toml(args.pipeline)
     for s in args.sets:
         pipe.set(s)
+    pipe.set_write(dtype=getattr(args, "data_format", None), compression=getattr(args, "compression", None))
     pipe.plan(args.only)
     return pipe
+
+
+def note_views(pipe, paths, outputs=None) -> None:
+    """Say on stderr which part an input reads when its file holds several views and the
+    pipeline does not name one (``--set NAME.part=...`` picks another)."""
+    import sys
+
+    from gpgpu_fx.errors import GpgpuFxError
+    from gpgpu_fx.io import image_info, resolve_channels
+
+    for name in pipe.plan(outputs).inputs:
+        d = pipe.inputs[name]
+        if d.part is not None or d.file >= len(paths):
+            continue
+        try:
+            info = image_info(paths[d.file])
+            views = [p.view for p in info.parts if p.view]
+            if len(set(views)) < 2:
+                continue
+            pi, _ = resolve_channels(paths[d.file], d.channels, None)
+        except GpgpuFxError:
+            continue  # the run itself reports it
+        part = info.parts[pi]
+        print(f"note: input {name!r} reads part {pi} {part.name!r} (view {part.view!r}) of "
+              f"{paths[d.file]}; pick another view's part with --set {name}.part=NAME",
+              file=sys.stderr)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -55,12 +87,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", required=True, metavar="OUT",
                    help="output file for outputs with the default file = \"{out}\"; other "
                    "outputs' file templates use its {dir}, {stem}, {ext}")
+    add_write_args(p)
     p.add_argument("--explain", action="store_true", help="print the schedule (nodes run, inputs read)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     pipe = load_pipeline(args)
+    note_views(pipe, args.inputs, args.only)
     if args.explain:
         print(pipe.plan(args.only).explain())
     res = pipe.run_files(args.inputs, args.output, outputs=args.only)

@@ -27,9 +27,9 @@ import numpy as np
 
 from .. import registry
 from ..errors import UsageError
-from ..image import DeviceImage, aligned_empty
+from ..image import DeviceImage, _meta_of, aligned_empty, keep_float
 from ..runtime import Device, cl, event_ms, get_device
-from .graph import OutputDecl, Pipeline
+from .graph import OutputDecl, Pipeline, check_template
 
 Key = tuple[str, str]  # (node or input name, output name)
 
@@ -258,7 +258,7 @@ class Pending:
             return self._result
         outs = dict(self.host_outputs)
         for key, host, evt in self.downloads:
-            evt.wait()
+            self.device.wait(evt)
             outs[key] = host
         st = self.stats
         for ns, rec in self.node_events:
@@ -345,8 +345,9 @@ def execute(plan: Plan, inputs: dict[str, Any], device: Device | None = None, fr
     def upload(arr: Any) -> DeviceImage:
         if isinstance(arr, DeviceImage):
             return arr
+        meta = _meta_of(arr)  # an input read from a file: effects see its colour space, windows
         arr = np.ascontiguousarray(np.asarray(arr))
-        img = DeviceImage(arr.shape, arr.dtype, dev)
+        img = DeviceImage(arr.shape, arr.dtype, dev, meta=meta)
         evt = cl.enqueue_copy(dev.queue, img.buffer, arr, is_blocking=False)
         pend.keep.append(arr)
         pend.transfer_events.append(evt)
@@ -369,7 +370,7 @@ def execute(plan: Plan, inputs: dict[str, Any], device: Device | None = None, fr
                 download((name, "image"), img)
         ns = NodeStat(step.node, step.spec.name)
         h0 = time.perf_counter()
-        with dev.record() as rec:
+        with dev.record() as rec, keep_float():  # intermediates stay float32; files go back to half
             res = step.call(values, dev)
             res = res if len(step.produces) > 1 else (res,)
             if len(res) != len(step.produces):
@@ -433,7 +434,7 @@ def read_inputs(plan: Plan, paths: Sequence[str | Path]) -> HostInputs:
             raise UsageError(f"{plan.pipeline.name}: input {name!r} reads file {d.file} but "
                              f"{len(paths)} input file(s) were given")
         img = read_image(paths[d.file], d.channels, d.part, _NP_DTYPES.get(d.dtype) if d.dtype else None)
-        images[name] = np.asarray(img)
+        images[name] = img  # an Image: its .meta reaches the effects
         metas[name] = img.meta
     return HostInputs(images, metas, (time.perf_counter() - t0) * 1e3,
                       sum(a.nbytes for a in images.values()))
@@ -445,11 +446,8 @@ def output_files(plan: Plan, out_path: str | Path) -> dict[str, list[OutputDecl]
     subs = {"out": str(out), "dir": str(out.parent), "stem": out.stem, "ext": out.suffix, "name": out.name}
     files: dict[str, list[OutputDecl]] = {}
     for o in plan.outputs:
-        try:
-            path = o.file.format(**subs)
-        except (KeyError, IndexError, ValueError) as exc:
-            raise UsageError(f"output {o.key!r}: bad file template {o.file!r} ({exc}); "
-                             "use {out}, {dir}, {stem}, {ext}, {name}") from None
+        check_template(o.file, f"output {o.key!r}")
+        path = o.file.format(**subs)
         files.setdefault(path, []).append(o)
     return files
 
@@ -474,6 +472,13 @@ def _default_names(n: int) -> list[str]:
     return {1: ["Y"], 3: ["R", "G", "B"], 4: ["R", "G", "B", "A"]}.get(n, [f"C{i}" for i in range(n)])
 
 
+def _half_source(plan: Plan, o: OutputDecl, metas: dict) -> bool:
+    """Whether the input an output descends from is stored as half in its file."""
+    src = _origin(plan, plan.out_keys[o.key])
+    meta = metas.get(src) if src else None
+    return bool(meta is not None and meta.formats and all(f == "half" for f in meta.formats))
+
+
 def channel_names(plan: Plan, o: OutputDecl, arr: np.ndarray, metas: dict) -> list[str]:
     """Declared names, else the origin input's names when the count matches, else defaults."""
     n = 1 if arr.ndim == 2 else arr.shape[2]
@@ -490,17 +495,22 @@ def channel_names(plan: Plan, o: OutputDecl, arr: np.ndarray, metas: dict) -> li
     return _default_names(n)
 
 
-def write_outputs(plan: Plan, outputs: dict[str, np.ndarray], metas: dict, out_path: str | Path) -> float:
-    """Write every output file (atomically); returns the ms spent."""
-    from ..io import write_image
+def output_images(plan: Plan, outputs: dict[str, np.ndarray], metas: dict,
+                  out_path: str | Path) -> dict[str, Any]:
+    """Output file path -> the :class:`~gpgpu_fx.io.Image` written there: the outputs
+    stacked into it, with the declared pixel type, the channel names, and the data and
+    display windows, view and attributes of the input it descends from."""
+    from ..io import Image, ImageMeta
 
-    t0 = time.perf_counter()
+    files = {}
     for path, decls in output_files(plan, out_path).items():
         arrays, names = [], []
         for o in decls:
             a = np.asarray(outputs[o.key])
             if o.dtype:
                 a = a.astype(_NP_DTYPES[o.dtype])
+            elif a.dtype == np.float32 and _half_source(plan, o, metas):
+                a = a.astype(np.float16)  # half in, half out
             names += channel_names(plan, o, a, metas)
             arrays.append(a if a.ndim == 3 else a[:, :, None])
         shapes = {a.shape[:2] for a in arrays}
@@ -514,8 +524,24 @@ def write_outputs(plan: Plan, outputs: dict[str, np.ndarray], metas: dict, out_p
         src = _origin(plan, plan.out_keys[decls[0].key])
         meta = metas.get(src) if src else None
         if meta is not None:
-            meta = replace(meta, channels=list(names), part=None, formats=[])
-        write_image(path, stacked, channels=names, meta=meta)
+            meta = replace(meta, channels=list(names), part=None, formats=[],
+                           attributes=dict(meta.attributes))
+        else:
+            meta = ImageMeta(channels=list(names))
+        files[path] = Image(stacked, meta)
+    return files
+
+
+def write_outputs(plan: Plan, outputs: dict[str, np.ndarray], metas: dict, out_path: str | Path) -> float:
+    """Write every output file (atomically, verified); returns the ms spent. The
+    pipeline's ``write`` options (``dtype``, ``compression``: the CLI's -d and
+    --compression) apply to every file."""
+    from ..io import write_image
+
+    t0 = time.perf_counter()
+    opts = dict(getattr(plan.pipeline, "write", None) or {})
+    for path, img in output_images(plan, outputs, metas, out_path).items():
+        write_image(path, img, channels=img.meta.channels, **opts)
     return (time.perf_counter() - t0) * 1e3
 
 
