@@ -76,7 +76,8 @@ class DeviceImage:
         :meth:`to_numpy` returns an :class:`~gpgpu_fx.io.Image` carrying it.
     """
 
-    def __init__(self, shape, dtype, device: Device | None = None, buffer=None, host=None, meta=None):
+    def __init__(self, shape, dtype, device: Device | None = None, buffer=None, host=None, meta=None,
+                 keep=None):
         self.shape = tuple(int(s) for s in shape)
         if len(self.shape) not in (2, 3):
             raise UsageError(f"images are H x W or H x W x C, got shape {self.shape}")
@@ -86,14 +87,15 @@ class DeviceImage:
         self.device = device or get_device()
         self.host = host
         self.meta = meta
-        if buffer is None:
-            self.buffer = self.device.alloc(self.nbytes)
-            self._finalizer = weakref.finalize(
-                self, self.device.release, self.buffer, self.nbytes
-            )
-        else:
-            self.buffer = buffer
-            self._finalizer = None
+        self._pooled = pooled = buffer is None
+        self.buffer = self.device.alloc(self.nbytes) if pooled else buffer
+        # What queued commands may still read when the image is dropped: a wrapped buffer,
+        # the host memory it aliases, the source of a non-blocking upload (``keep``). The
+        # device holds them until its queue has passed that point; a pooled buffer goes
+        # back to the pool at once (the in-order queue orders its next use after).
+        held = tuple(o for o in (None if pooled else buffer, host, keep) if o is not None)
+        self._finalizer = weakref.finalize(self, _drop, self.device, self.buffer if pooled else None,
+                                           self.nbytes, held)
 
     # -- shape helpers ----------------------------------------------------------------
     @property
@@ -151,9 +153,8 @@ class DeviceImage:
             buf = cl.Buffer(device.context, cl.mem_flags.READ_ONLY | cl.mem_flags.USE_HOST_PTR, hostbuf=arr)
             return cls(arr.shape, arr.dtype, device, buffer=buf, host=arr, meta=meta)
         arr = np.ascontiguousarray(arr)
-        img = cls(arr.shape, arr.dtype, device, meta=meta)
+        img = cls(arr.shape, arr.dtype, device, meta=meta, keep=arr)  # the copy reads it later
         cl.enqueue_copy(device.queue, img.buffer, arr, is_blocking=False)
-        img._keepalive = arr  # the non-blocking copy reads it later
         return img
 
     @classmethod
@@ -178,9 +179,7 @@ class DeviceImage:
             raise UsageError(f"cannot take an empty image (shape {shape})")
         same = arr.context.int_ptr == device.context.int_ptr
         if same and arr.flags.c_contiguous and arr.offset == 0:
-            img = cls(shape, arr.dtype, device, buffer=arr.base_data)
-            img._keepalive = arr
-            return img
+            return cls(shape, arr.dtype, device, buffer=arr.base_data, keep=arr)
         if same and arr.flags.c_contiguous:
             img = cls(shape, arr.dtype, device)
             cl.enqueue_copy(device.queue, img.buffer, arr.base_data, src_offset=arr.offset,
@@ -193,9 +192,10 @@ class DeviceImage:
         buffer leaves the pool and lives as long as the array."""
         import pyopencl.array as cla
 
-        if self._finalizer is not None and self._finalizer.alive:
-            self._finalizer.detach()
-            self.device.disown(self.nbytes)
+        if self._finalizer.alive:
+            self._finalizer.detach()  # the array keeps the buffer (and whatever it aliases)
+            if self._pooled:
+                self.device.disown(self.nbytes)
         return cla.Array(self.device.queue, self.shape, self.dtype, data=self.buffer)
 
     def to_numpy(self) -> np.ndarray:
@@ -243,8 +243,7 @@ class DeviceImage:
 
     def release(self) -> None:
         """Give the buffer back to the pool now (the image must not be used after)."""
-        if self._finalizer is not None:
-            self._finalizer()
+        self._finalizer()
 
     def like(self, dtype=None, channels: int | None = None, zero: bool = False, host_backed: bool = False) -> "DeviceImage":
         """A new image of the same height and width."""
@@ -253,6 +252,13 @@ class DeviceImage:
         else:
             shape = self.shape[:2] if channels == 1 else (*self.shape[:2], channels)
         return DeviceImage.empty(shape, dtype or self.dtype, self.device, zero=zero, host_backed=host_backed)
+
+
+def _drop(device: Device, pooled, nbytes: int, held: tuple) -> None:
+    if pooled is not None:
+        device.release(pooled, nbytes)
+    if held:
+        device.hold_until_done(held)
 
 
 class EffectIO:

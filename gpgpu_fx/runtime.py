@@ -182,6 +182,7 @@ class Device:
         self._lock = threading.RLock()
         self.pool = _Pool()
         self._recorders: list[list] = []
+        self._held: list[tuple] = []  # (marker event, objects queued commands may read)
         self.build_count = 0
 
     def __repr__(self) -> str:
@@ -265,6 +266,8 @@ class Device:
             evt = cl.enqueue_nd_range_kernel(
                 self.queue, kernel, global_size, local_size, wait_for=wait_for
             )
+            if self._held:
+                self._reap()
         for rec in self._recorders:
             rec.append((label or kernel.function_name, evt))
         return evt
@@ -340,6 +343,22 @@ class Device:
 
     def finish(self) -> None:
         self.queue.finish()
+        with self._lock:
+            self._held.clear()
+
+    def hold_until_done(self, obj) -> None:
+        """Keep ``obj`` (a buffer, host memory) alive until every command enqueued so far
+        has run: a dropped image's memory must outlive the kernels that read it."""
+        with self._lock:
+            try:
+                self._held.append((cl.enqueue_marker(self.queue), obj))
+            except cl.Error:  # the queue is gone (interpreter shutdown): nothing is pending
+                return
+            self._reap()
+
+    def _reap(self) -> None:
+        done = cl.command_execution_status.COMPLETE
+        self._held = [(e, o) for e, o in self._held if e.command_execution_status != done]
 
     # -- memory -----------------------------------------------------------------------
     def alloc(self, nbytes: int) -> "cl.Buffer":

@@ -101,3 +101,17 @@ def test_device_image_roundtrip_and_like():
     assert d.like(channels=1).shape == (2, 3) and d.like().shape == (2, 3, 4)
     with pytest.raises(gpgpu_fx.GpgpuFxError):
         DeviceImage.from_numpy(np.zeros(5))
+
+
+def test_dropped_image_outlives_its_queued_kernels():
+    """An image made from a temporary array and dropped before its kernels ran (the call
+    returns before the queue does) must not let them read freed memory."""
+    import gpgpu_fx as fx
+
+    f = np.random.default_rng(0).random((360, 640, 4)).astype(np.float16)
+    ref = fx.mlaa(f)
+    for _ in range(4):
+        out = fx.mlaa(DeviceImage.from_numpy(f.copy()))  # the copy and its image die here
+        junk = [np.full(f.shape, 7.0, np.float16) for _ in range(4)]  # reuse freed memory
+        np.testing.assert_array_equal(out.to_numpy(), ref)
+        del junk
