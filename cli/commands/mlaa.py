@@ -58,7 +58,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from gpgpu_fx.effects.mlaa import colorspace_of, mlaa
+    from gpgpu_fx.colour import colorspace_of
+    from gpgpu_fx.effects.mlaa import mlaa
     from gpgpu_fx.errors import UsageError
 
     if args.depth_channel is not None and args.edges != "depth":

@@ -14,6 +14,7 @@ from typing import Literal
 
 import numpy as np
 
+from ..colour import colorspace_of, display_referred
 from ..errors import UsageError
 from ..image import DeviceImage, EffectIO
 from ..registry import register
@@ -65,44 +66,6 @@ def _pix_kind(img: DeviceImage) -> int:
     if img.dtype == np.float16:
         return 3
     raise UsageError(f"mlaa supports uint8, uint16, float16 and float32 images, not {img.dtype}")
-
-
-DISPLAY = "sRGB"  # the display encoding edges are found on when the input's colour space is known
-
-
-def colorspace_of(image) -> str | None:
-    """The ``oiio:ColorSpace`` an image carries in ``.meta`` (an :class:`~gpgpu_fx.io.Image`
-    from :func:`~gpgpu_fx.read_image`, or a DeviceImage's meta dict), None when untagged."""
-    meta = getattr(image, "meta", None)
-    attrs = getattr(meta, "attributes", None)
-    if attrs is None and isinstance(meta, dict):
-        attrs = meta.get("attributes", meta)
-    v = (attrs or {}).get("oiio:ColorSpace")
-    if isinstance(v, tuple):
-        v = v[-1]
-    return str(v) if v else None
-
-
-def display_referred(arr: np.ndarray, colorspace: str) -> np.ndarray:
-    """8-bit display-referred RGB of ``arr`` in ``colorspace``, through OpenColorIO (the
-    config inside OpenImageIO) to sRGB, clipped to the display's 0-1: what a person sees,
-    where the 0-255 threshold applies."""
-    import OpenImageIO as oiio
-
-    a = np.asarray(arr)
-    a = a[..., None] if a.ndim == 2 else a
-    rgb = a[..., :3] if a.shape[2] >= 3 else np.repeat(a[..., :1], 3, axis=2)
-    f = rgb.astype(np.float32) / (255.0 if a.dtype == np.uint8 else 1.0)
-    cfg = oiio.ColorConfig()
-    if not cfg.equivalent(colorspace, DISPLAY):
-        buf = oiio.ImageBufAlgo.colorconvert(oiio.ImageBuf(np.ascontiguousarray(f)), colorspace, DISPLAY)
-        if buf.has_error:
-            names = ", ".join(cfg.getColorSpaceNames()[:8])
-            raise UsageError(f"mlaa: unknown colour space {colorspace!r} ({buf.geterror().strip()}); "
-                             f"give one of the OCIO config's, e.g. {names}, ...")
-        f = buf.get_pixels(oiio.FLOAT).reshape(f.shape)
-    f = np.nan_to_num(f, nan=0.0, posinf=1.0, neginf=0.0)
-    return np.ascontiguousarray(np.clip(f * 255.0 + 0.5, 0, 255).astype(np.uint8))
 
 
 def _check(threshold: float, edges: str, max_search: int, vertical: str, depth_threshold: float,

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..colour import display_referred
+
 FLAG_H, FLAG_V = 1, 2
 _LUMA = np.array([77, 150, 29])  # BT.601 in 8.8 fixed point, as the kernel
 
@@ -456,8 +458,6 @@ def mlaa(img: np.ndarray, threshold: float = 16, edges: str = "color", depth=Non
     img = np.asarray(img)
     det = img
     if colorspace is not None and edges != "depth":
-        from ..effects.mlaa import display_referred
-
         det = display_referred(img, colorspace)
     flags = discontinuities(det, threshold, edges, depth, depth_threshold)
     if show_edges_:
