@@ -191,8 +191,8 @@ __kernel void mlaa_edges(__global const SRC_T* restrict src, __global const floa
     int bo = (y + 1 < h) ? w : 0;
 #if PIX == 0 && EDGES != 2
     // packed RGBA8: integer arithmetic only, in a branch-free loop PoCL vectorises (no
-    // abs(): PoCL's is a library call that stops the vectoriser, 0.65 -> 1.8 ms at 720p;
-    // the last column runs apart for the same reason)
+    // abs(), a library call there: docs/pocl.md#library-calls; the last column runs apart
+    // for the same reason)
     int t = (int)ceil(thr);
     for (int x = 0; x < w - 1; x++) edge_rgba8(src, fl, lu, wts, row + x, 1, bo, t);
     edge_rgba8(src, fl, lu, wts, row + w - 1, 0, bo, t);
@@ -433,7 +433,7 @@ __kernel void mlaa_weights(__global const uchar* restrict fl, __global const uch
               int along, int across, int lalong, int lacross, uint prim, uint cross, int thr
 #define FPASS fl, lu, n, nl, along, across, lalong, lacross, prim, cross, thr
 #define FLU(r, x) ((int)lu[(x) * lalong + (r) * lacross])
-#define BUMP_LENGTH 2.0f
+// BUMP_LENGTH (a float literal) comes from the host: gpgpu_fx._shared.MLAA_BUMP_LENGTH
 
 // An X junction at c (both rows cross) between xi (in the run) and xb: the side its thin
 // diagonal steps to (+-1), 0 for a T or an unresolved X. Pixels A B / C D (columns c,
@@ -620,8 +620,8 @@ __kernel void mlaa_weights_fit(__global const uchar* restrict fl, __global const
 // Transpose of the flag plane (h x w -> w x h) with the H and V bits exchanged: the flag
 // plane of the transposed image. One band of 16 rows per work-item, in 16 x 16 blocks
 // held in registers: 16 vector loads, 16 vector stores (static swizzles, portable
-// OpenCL C). Measured at 720p / 1080p: 0.75 / 1.9 ms against 1.1-1.2 / 2.5-2.7 ms for a
-// per-byte loop over 64-row bands; the remainder columns and rows go byte by byte.
+// OpenCL C), faster than a per-byte loop over 64-row bands; the remainder columns and
+// rows go byte by byte.
 #define TBAND 16
 GFX_INLINE uchar swap_bits(uchar v) { return (uchar)(((v & FLAG_H) << 1) | ((v & FLAG_V) >> 1)); }
 #define TCOL(J) (uchar16)(r[0].s##J, r[1].s##J, r[2].s##J, r[3].s##J, r[4].s##J, r[5].s##J, r[6].s##J, \

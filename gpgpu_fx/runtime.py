@@ -434,9 +434,8 @@ def events_ms(events: Sequence) -> float:
 
 def chunk_grid(n: int, device: Device, chunk: int = 8192) -> tuple[tuple[int], tuple[int], int]:
     """Global size, local size and chunk length for a kernel whose work-items each walk
-    ``chunk`` consecutive elements of ``n`` (the layout PoCL vectorises best: measured
-    1.5 ms vs 6 ms for one pixel per work-item on a 4K frame). GPUs get one element per
-    work-item instead."""
+    ``chunk`` consecutive elements of ``n``, the layout PoCL vectorises best
+    (docs/pocl.md#chunks). GPUs get one element per work-item instead."""
     if not device.is_cpu:
         chunk = 1
         local = 64

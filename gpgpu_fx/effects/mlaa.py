@@ -14,6 +14,7 @@ from typing import Literal
 
 import numpy as np
 
+from .._shared import MLAA_BUMP_LENGTH
 from ..colour import colorspace_of, display_referred
 from ..errors import UsageError
 from ..image import DeviceImage, EffectIO
@@ -33,7 +34,7 @@ def _tiles(h: int) -> tuple[int]:
 
 
 def _local(dev: Device) -> int:
-    # one fixed local size per device: the first launch at a new one costs 20-35 ms on PoCL
+    # one fixed local size per device (docs/pocl.md#local-size)
     return 4 if dev.is_cpu else 64
 
 
@@ -54,7 +55,8 @@ class _Planes:
 def _options(pix: int, ch: int, edges: str, mode: str = "fit") -> str:
     # pixel layout, channel count and mode are build options (one program per layout, the
     # loops unroll); sizes stay kernel arguments
-    return f"-DPIX={pix} -DCH={ch} -DEDGES={EDGE_MODES[edges]} -DMODE={MODES[mode]}"
+    return (f"-DPIX={pix} -DCH={ch} -DEDGES={EDGE_MODES[edges]} -DMODE={MODES[mode]} "
+            f"-DBUMP_LENGTH={MLAA_BUMP_LENGTH!r}f")
 
 
 def _pix_kind(img: DeviceImage) -> int:

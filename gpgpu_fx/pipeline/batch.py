@@ -191,7 +191,7 @@ def run_local(pipeline: Pipeline, tasks: Sequence[FrameTask], resume: bool = Fal
         writer (the seed's pipeline keeps three in flight).
     readers, writers
         I/O threads; more writers than readers because compressing an EXR costs about
-        twice decoding it (measured on the Blender G-buffer: ~90 vs ~45 ms).
+        twice as much as decoding it.
     on_frame
         Called with each :class:`FrameResult` as it completes (any thread).
     """

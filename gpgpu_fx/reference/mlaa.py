@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._shared import MLAA_BUMP_LENGTH
 from ..colour import display_referred
 
 FLAG_H, FLAG_V = 1, 2
@@ -123,7 +124,6 @@ def _q255(a: float) -> int:
 
 # ---- mode="fit": X junctions, corners, fitted staircases ------------------------------
 
-BUMP_LENGTH = 2.0  # a step with nothing beyond it (a bump, a dash's end) fades over 2 px
 
 
 class _Lines:
@@ -274,7 +274,7 @@ def fit_heights(lines: _Lines, line: int, x0: int, x1: int, max_search: int = 64
             continue
         length = 0.5 * (b - a)
         if bump:
-            length = min(length, BUMP_LENGTH)
+            length = min(length, MLAA_BUMP_LENGTH)
         if f is not None:
             length = min(abs(xe - f), length) if both else abs(xe - f)
         length = min(length, float(max_search))
