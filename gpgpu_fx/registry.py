@@ -21,6 +21,8 @@ import typing
 from dataclasses import dataclass, field
 from typing import Any, Callable, Literal, Union
 
+import numpy as np
+
 from .errors import UsageError
 
 
@@ -93,8 +95,11 @@ def register(
     outputs: tuple[str, ...] = ("image",),
     optional_inputs: tuple[str, ...] = (),
     pointwise: bool = False,
+    reads_half: bool | tuple[str, ...] = False,
 ) -> Callable:
-    """Decorator: register ``func`` as effect ``name``.
+    """Decorator: register ``func`` as effect ``name``; returns ``func`` called through
+    the shared effect boundary (:func:`gpgpu_fx.image.effect_call`: metadata passed on,
+    half widened and narrowed, float64 and pyopencl arrays taken, empty images refused).
 
     Parameters
     ----------
@@ -107,9 +112,16 @@ def register(
         (``depth`` of MLAA, ``back_position`` of SSAO).
     pointwise
         True when each output pixel depends only on the same input pixel (fusable).
+    reads_half
+        True when the effect's kernels read and write float16 themselves (a tuple: only
+        those image inputs); other half inputs are widened to float32 on the device and,
+        when the first input was widened, float32 outputs narrowed back, so every effect
+        takes half images.
     """
 
     def deco(func: Callable) -> Callable:
+        from .image import effect_call
+
         sig = inspect.signature(func)
         params = {
             k: p
@@ -118,9 +130,13 @@ def register(
             and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)
         }
         doc = (inspect.getdoc(func) or "").split("\n\n")[0]
-        _REGISTRY[name] = EffectSpec(name, func, tuple(inputs), tuple(outputs), params,
-                                     tuple(optional_inputs), pointwise, doc)
-        return func
+        spec = EffectSpec(name, func, tuple(inputs), tuple(outputs), params,
+                          tuple(optional_inputs), pointwise, doc)
+        wrapped = effect_call(func, tuple(inputs) + tuple(optional_inputs), reads_half,
+                              check=spec.check_param)
+        spec.func = wrapped
+        _REGISTRY[name] = spec
+        return wrapped
 
     return deco
 
@@ -160,6 +176,8 @@ def _coerce(value: Any, tp: Any) -> tuple[bool, Any]:
         return (value in typing.get_args(tp)), value
     if tp is type(None):
         return value is None, value
+    if isinstance(value, np.generic):  # numpy scalars count as the Python values they hold
+        value = value.item()
     if tp is bool:
         return isinstance(value, bool), value
     if tp is int:
@@ -172,7 +190,10 @@ def _coerce(value: Any, tp: Any) -> tuple[bool, Any]:
         return False, value
     if tp is float:
         if isinstance(value, (int, float)) and not isinstance(value, bool):
-            return True, float(value)
+            try:
+                return True, float(value)
+            except OverflowError:  # an int beyond float's range
+                return False, value
         return False, value
     if tp is str:
         return isinstance(value, str), value

@@ -14,6 +14,8 @@ from typing import Literal
 
 import numpy as np
 
+from .._shared import MLAA_BUMP_LENGTH
+from ..colour import colorspace_of, display_referred
 from ..errors import UsageError
 from ..image import DeviceImage, EffectIO
 from ..registry import register
@@ -32,7 +34,7 @@ def _tiles(h: int) -> tuple[int]:
 
 
 def _local(dev: Device) -> int:
-    # one fixed local size per device: the first launch at a new one costs 20-35 ms on PoCL
+    # one fixed local size per device (docs/pocl.md#local-size)
     return 4 if dev.is_cpu else 64
 
 
@@ -53,7 +55,8 @@ class _Planes:
 def _options(pix: int, ch: int, edges: str, mode: str = "fit") -> str:
     # pixel layout, channel count and mode are build options (one program per layout, the
     # loops unroll); sizes stay kernel arguments
-    return f"-DPIX={pix} -DCH={ch} -DEDGES={EDGE_MODES[edges]} -DMODE={MODES[mode]}"
+    return (f"-DPIX={pix} -DCH={ch} -DEDGES={EDGE_MODES[edges]} -DMODE={MODES[mode]} "
+            f"-DBUMP_LENGTH={MLAA_BUMP_LENGTH!r}f")
 
 
 def _pix_kind(img: DeviceImage) -> int:
@@ -65,44 +68,6 @@ def _pix_kind(img: DeviceImage) -> int:
     if img.dtype == np.float16:
         return 3
     raise UsageError(f"mlaa supports uint8, uint16, float16 and float32 images, not {img.dtype}")
-
-
-DISPLAY = "sRGB"  # the display encoding edges are found on when the input's colour space is known
-
-
-def colorspace_of(image) -> str | None:
-    """The ``oiio:ColorSpace`` an image carries in ``.meta`` (an :class:`~gpgpu_fx.io.Image`
-    from :func:`~gpgpu_fx.read_image`, or a DeviceImage's meta dict), None when untagged."""
-    meta = getattr(image, "meta", None)
-    attrs = getattr(meta, "attributes", None)
-    if attrs is None and isinstance(meta, dict):
-        attrs = meta.get("attributes", meta)
-    v = (attrs or {}).get("oiio:ColorSpace")
-    if isinstance(v, tuple):
-        v = v[-1]
-    return str(v) if v else None
-
-
-def display_referred(arr: np.ndarray, colorspace: str) -> np.ndarray:
-    """8-bit display-referred RGB of ``arr`` in ``colorspace``, through OpenColorIO (the
-    config inside OpenImageIO) to sRGB, clipped to the display's 0-1: what a person sees,
-    where the 0-255 threshold applies."""
-    import OpenImageIO as oiio
-
-    a = np.asarray(arr)
-    a = a[..., None] if a.ndim == 2 else a
-    rgb = a[..., :3] if a.shape[2] >= 3 else np.repeat(a[..., :1], 3, axis=2)
-    f = rgb.astype(np.float32) / (255.0 if a.dtype == np.uint8 else 1.0)
-    cfg = oiio.ColorConfig()
-    if not cfg.equivalent(colorspace, DISPLAY):
-        buf = oiio.ImageBufAlgo.colorconvert(oiio.ImageBuf(np.ascontiguousarray(f)), colorspace, DISPLAY)
-        if buf.has_error:
-            names = ", ".join(cfg.getColorSpaceNames()[:8])
-            raise UsageError(f"mlaa: unknown colour space {colorspace!r} ({buf.geterror().strip()}); "
-                             f"give one of the OCIO config's, e.g. {names}, ...")
-        f = buf.get_pixels(oiio.FLOAT).reshape(f.shape)
-    f = np.nan_to_num(f, nan=0.0, posinf=1.0, neginf=0.0)
-    return np.ascontiguousarray(np.clip(f * 255.0 + 0.5, 0, 255).astype(np.uint8))
 
 
 def _check(threshold: float, edges: str, max_search: int, vertical: str, depth_threshold: float,
@@ -214,7 +179,7 @@ def _prepare(image, depth, edges: str, device: Device | None):
     return io, src, d
 
 
-@register("mlaa", inputs=("image",), optional_inputs=("depth",))
+@register("mlaa", inputs=("image",), optional_inputs=("depth",), reads_half=("image",))
 def mlaa(
     image,
     threshold: float = 16,
@@ -238,8 +203,8 @@ def mlaa(
     ``mode="fit"`` (the default) adds what the article lacks: runs split at X junctions
     whose one-pixel-thick diagonal is followed as a line (thin lines and 45 degree
     staircases), sharp corners where a crossing edge goes on past a step (on-grid
-    geometry and text stay exact), staircase lines fitted through up to four step
-    midpoints, and one blending direction per pixel. ``mode="article"`` is the article's
+    geometry and text stay exact; staircases with two-pixel risers are not corners), staircase lines fitted through up to four
+    step midpoints, and one blending direction per pixel. ``mode="article"`` is the article's
     algorithm as it was first implemented here.
 
     Parameters
