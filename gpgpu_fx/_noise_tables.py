@@ -45,7 +45,8 @@ def permutation(seed: int) -> np.ndarray:
     seeded shuffle of it (numpy's PCG64, so it is the same on every platform)."""
     if int(seed) == 0:
         return PERLIN_PERM.copy()
-    return np.random.default_rng(int(seed)).permutation(PERLIN_PERM).astype(np.uint8)
+    # numpy seeds are non-negative: negative seeds map to their two's complement in 64 bits
+    return np.random.default_rng(int(seed) % 2**64).permutation(PERLIN_PERM).astype(np.uint8)
 
 
 # -- Moving Noise's gradient table ------------------------------------------------------

@@ -248,6 +248,13 @@ def test_bad_parameters_are_usage_errors(kwargs):
         cellular(**args)
 
 
+def test_bad_points_are_usage_errors():
+    with pytest.raises(UsageError, match="2\\^26 cells"):
+        cellular_points(2**20)
+    with pytest.raises(UsageError, match="N x 2"):
+        cellular_at("x")
+
+
 def test_cli_cellular(tmp_path):
     from gpgpu_fx.cli.main import main
     from gpgpu_fx.io import read_image

@@ -105,6 +105,9 @@ def cellular_points(cells, jitter: float = 1.0, seed: int = 0) -> np.ndarray:
         For a tileable texture the points repeat with period (cells_x, cells_y).
     """
     cx, cy = _cells(cells)
+    if cx * cy > 2**26:
+        raise UsageError(f"cellular_points returns one point per cell: at most 2^26 cells, got "
+                         f"{cx} x {cy}")
     o = cell_offsets((cx, cy), jitter, seed).astype(np.float64)
     iy, ix = np.divmod(np.arange(cx * cy, dtype=np.int64), cx)
     return np.stack([ix + o[:, 0], iy + o[:, 1]], axis=-1)
@@ -251,7 +254,11 @@ def cellular(
 
 def _samples(samples, dim: int) -> np.ndarray:
     """``samples`` as a float32 N x dim array; UsageError for what the kernels cannot take."""
-    pts = np.ascontiguousarray(samples, dtype=np.float32)
+    try:
+        pts = np.ascontiguousarray(samples, dtype=np.float32)
+    except (TypeError, ValueError, OverflowError):
+        raise UsageError(f"samples must be an N x {dim} array of numbers, got "
+                         f"{type(samples).__name__}") from None
     if pts.ndim != 2 or pts.shape[1] != dim:
         names = "(x, y)" if dim == 2 else "(x, y, z)"
         raise UsageError(f"samples must be an N x {dim} array of {names}, got shape {pts.shape}")
