@@ -67,7 +67,8 @@ from typing import Literal, Sequence
 
 import numpy as np
 
-from .._noise_tables import (cell_offsets, cells_pair, cells_triple, cellular_defines,
+from .._noise_tables import (CELLULAR_FEATURES, CELLULAR_METRICS, cell_offsets, cells_pair,
+                             cells_triple, cellular_defines,
                              check_jitter, hash32, offset_range, seed_hash)
 from ..errors import UsageError
 from ..image import DeviceImage
@@ -78,8 +79,8 @@ from .bounds import reduce_buffer
 Feature = Literal["f1", "f2", "f2-f1", "f1+f2", "f1*f2", "f1/f2", "cell"]
 Metric = Literal["euclidean", "manhattan", "chebyshev"]
 Search = Literal["exact", "3x3", "5x5", "brute"]
-FEATURES = {"f1": 0, "f2": 1, "f2-f1": 2, "f1+f2": 3, "f1*f2": 4, "f1/f2": 5, "cell": 6}
-METRICS = {"euclidean": 0, "manhattan": 1, "chebyshev": 2}
+FEATURES = {f: i for i, f in enumerate(CELLULAR_FEATURES)}
+METRICS = {m: i for i, m in enumerate(CELLULAR_METRICS)}
 SEARCHES = {"3x3": 0, "5x5": 1, "brute": 2, "exact": 3}
 
 _cells = cells_pair
@@ -104,6 +105,9 @@ def cellular_points(cells, jitter: float = 1.0, seed: int = 0) -> np.ndarray:
         For a tileable texture the points repeat with period (cells_x, cells_y).
     """
     cx, cy = _cells(cells)
+    if cx * cy > 2**26:
+        raise UsageError(f"cellular_points returns one point per cell: at most 2^26 cells, got "
+                         f"{cx} x {cy}")
     o = cell_offsets((cx, cy), jitter, seed).astype(np.float64)
     iy, ix = np.divmod(np.arange(cx * cy, dtype=np.int64), cx)
     return np.stack([ix + o[:, 0], iy + o[:, 1]], axis=-1)
@@ -115,23 +119,26 @@ def _options(feature: str, metric: str, search: str, tileable: bool) -> str:
         if val not in table:
             raise UsageError(f"unknown cellular {what} {val!r}; choose one of {', '.join(table)}")
     # correctly rounded sqrt/divide (already so on CPUs) keep other devices bit-exact
-    # with the numpy reference
-    return (f"-DFEATURE={FEATURES[feature]} -DMETRIC={METRICS[metric]} "
+    # with the numpy reference; the F2 features share one build (the kernels' fsel)
+    search_class = 0 if feature == "f1" else 6 if feature == "cell" else 1
+    return (f"-DFEATURE={search_class} -DMETRIC={METRICS[metric]} "
             f"-DSEARCH={SEARCHES[search]} -DTILE={int(bool(tileable))} {cellular_defines()} "
             "-cl-fp32-correctly-rounded-divide-sqrt")
 
 
 class _Setup:
-    """What both evaluation kernels take: validated parameters as kernel arguments, the
-    build options, and a pass-2 scratch buffer (one float per sample, exact search only)."""
+    """What the evaluation kernels take: validated parameters as kernel arguments, the
+    build options, and a pass-2 scratch buffer (one float per sample, exact search only).
+    ``ints`` holds the cells per axis (a third axis of 1 in 2D)."""
 
-    def __init__(self, cells, feature, metric, jitter, search, tileable, seed, device, n):
-        self.cx, self.cy = _cells(cells)
+    def __init__(self, cells, feature, metric, jitter, search, tileable, seed, device, n,
+                 dims: int = 2):
+        self.cells = _cells(cells) if dims == 2 else cells_triple(cells)
         self.opts = _options(feature, metric, search, tileable)
         self.dev = device or get_device()
         omin, omax = offset_range(jitter)
-        self.ints = (np.int32(self.cx), np.int32(self.cy))
-        self.rest = (seed_hash(seed), _jitter(jitter), omin, omax)
+        self.ints = tuple(np.int32(c) for c in self.cells + (1,) * (3 - dims))
+        self.rest = (seed_hash(seed), _jitter(jitter), omin, omax, np.int32(FEATURES[feature]))
         self.scratch_bytes = 4 * n if search == "exact" else 4
         self.scratch = self.dev.alloc(self.scratch_bytes)
 
@@ -228,11 +235,11 @@ def cellular(
     dev = st.dev
     out = DeviceImage.empty((h, w), np.float32, dev, host_backed=not to_device)
     gsz, lsz, chunk = _grid_layout(w, h, dev)
-    sx, sy = np.float32(st.cx / w), np.float32(st.cy / h)
+    sx, sy = np.float32(st.cells[0] / w), np.float32(st.cells[1] / h)
     # sliced by rows so Ctrl-C stops a long (brute) search within about a slice
-    work = h * w * (st.cx * st.cy if search == "brute" else 25)
+    work = h * w * (st.cells[0] * st.cells[1] if search == "brute" else 25)
     dev.launch_sliced(st.kernel("cellular_grid"), gsz, lsz, out.buffer, st.scratch, np.int32(w),
-                      np.int32(h), np.int32(chunk), *st.ints, sx, sy, *st.rest, work=work,
+                      np.int32(h), np.int32(chunk), *st.ints[:2], sx, sy, *st.rest, work=work,
                       label=f"cellular {search}")
     st.done()
     if normalize:
@@ -247,7 +254,11 @@ def cellular(
 
 def _samples(samples, dim: int) -> np.ndarray:
     """``samples`` as a float32 N x dim array; UsageError for what the kernels cannot take."""
-    pts = np.ascontiguousarray(samples, dtype=np.float32)
+    try:
+        pts = np.ascontiguousarray(samples, dtype=np.float32)
+    except (TypeError, ValueError, OverflowError):
+        raise UsageError(f"samples must be an N x {dim} array of numbers, got "
+                         f"{type(samples).__name__}") from None
     if pts.ndim != 2 or pts.shape[1] != dim:
         names = "(x, y)" if dim == 2 else "(x, y, z)"
         raise UsageError(f"samples must be an N x {dim} array of {names}, got shape {pts.shape}")
@@ -287,16 +298,24 @@ def cellular_at(
         ``N`` float32 distances; the grid texture with ``normalize=False`` equals this at
         its pixel centres, bit for bit.
     """
-    pts = _samples(samples, 2)
+    return _points_eval(samples, 2, cells, feature, metric, jitter, search, tileable, seed,
+                        device)
+
+
+def _points_eval(samples, dims: int, cells, feature, metric, jitter, search, tileable, seed,
+                 device) -> np.ndarray:
+    """The 2D or 3D point kernel over ``samples`` (N x dims)."""
+    pts = _samples(samples, dims)
     n = pts.shape[0]
     if n == 0:
         return np.empty(0, np.float32)
-    st = _Setup(cells, feature, metric, jitter, search, tileable, seed, device, n)
+    st = _Setup(cells, feature, metric, jitter, search, tileable, seed, device, n, dims)
     src = DeviceImage.from_numpy(pts, st.dev)
     out = DeviceImage.empty((n, 1), np.float32, st.dev, host_backed=True)
     g, l, chunk = chunk_grid(n, st.dev)
-    st.dev.launch(st.kernel("cellular_points_eval"), g, l, src.buffer, out.buffer, st.scratch,
-                  np.int32(n), np.int32(chunk), *st.ints, *st.rest, label=f"cellular_at {search}")
+    name = "cellular_points_eval" if dims == 2 else "cellular3_points_eval"
+    st.dev.launch(st.kernel(name), g, l, src.buffer, out.buffer, st.scratch, np.int32(n),
+                  np.int32(chunk), *st.ints, *st.rest, label=f"{name} {search}")
     st.done()
     return out.to_numpy()[:, 0]
 
@@ -343,25 +362,8 @@ def cellular3_at(
     numpy.ndarray
         ``N`` float32 values.
     """
-    pts = _samples(samples, 3)
-    n = pts.shape[0]
-    if n == 0:
-        return np.empty(0, np.float32)
-    cx, cy, cz = cells_triple(cells)
-    opts = _options(feature, metric, search, tileable)
-    dev = device or get_device()
-    omin, omax = offset_range(jitter)
-    scratch_bytes = 4 * n if search == "exact" else 4
-    scratch = dev.alloc(scratch_bytes)
-    src = DeviceImage.from_numpy(pts, dev)
-    out = DeviceImage.empty((n, 1), np.float32, dev, host_backed=True)
-    g, l, chunk = chunk_grid(n, dev)
-    dev.launch(dev.kernel("cellular.cl", "cellular3_points_eval", opts), g, l, src.buffer,
-               out.buffer, scratch, np.int32(n), np.int32(chunk), np.int32(cx), np.int32(cy),
-               np.int32(cz), seed_hash(seed), _jitter(jitter), omin, omax,
-               label=f"cellular3_at {search}")
-    dev.release(scratch, scratch_bytes)
-    return out.to_numpy()[:, 0]
+    return _points_eval(samples, 3, cells, feature, metric, jitter, search, tileable, seed,
+                        device)
 
 
 def cellular_volume(shape: Sequence[int], cells: int | Sequence[int] = 4, **kwargs) -> np.ndarray:
