@@ -40,8 +40,6 @@ from tests.conftest import ROOT
 SEED = 18
 CALLS = 40  # per library target
 RUNS = 30   # per command
-NOISE_OWNED = {"perlin", "dynamic_noise", "DynamicNoise", "improved_noise", "improved_noise_slice", "noise",
-               "cellular_points", "cellular_at"}  # effects/noise.py, effects/cellular.py: the noise work
 # options that name what a file holds: a name it lacks is the file's answer (a ChannelError,
 # exit 1, listing what it has), not a bad parameter value
 SELECTORS = {"--channels", "--part", "--view", "--position", "--normal", "--depth", "--depth-channel",
@@ -164,10 +162,7 @@ def _short(v) -> str:
 
 def _report(name: str, findings: list[str]) -> None:
     if findings:
-        text = f"{len(findings)} finding(s) for {name}:\n" + "\n".join(findings[:12])
-        if name in NOISE_OWNED:
-            pytest.xfail("noise work (#18 item 4, the noise developer's): " + text)
-        pytest.fail(text)
+        pytest.fail(f"{len(findings)} finding(s) for {name}:\n" + "\n".join(findings[:12]))
 
 
 @pytest.mark.parametrize("name", _effect_targets())
