@@ -9,7 +9,6 @@ import pytest
 import gpgpu_fx
 from gpgpu_fx.effects.cellular import cellular, cellular_at, cellular_points, device_offsets
 from gpgpu_fx.errors import UsageError
-from gpgpu_fx.image import DeviceImage
 from gpgpu_fx.reference import cellular as ref
 
 METRICS = ("euclidean", "manhattan", "chebyshev")
@@ -227,15 +226,13 @@ def test_deterministic_and_seeded(monkeypatch):
     np.testing.assert_allclose(g, want, atol=1e-7)
 
 
-def test_public_api_registry_and_device_output():
+def test_public_api_and_registry():
+    # device output, determinism and parameter checks: tests/test_contract.py
     assert gpgpu_fx.cellular is cellular and gpgpu_fx.cellular_points is cellular_points
     from gpgpu_fx import registry
 
     spec = registry.get("cellular")
     assert spec.inputs == () and "cells" in spec.params and "device" not in spec.params
-    img = cellular((16, 24), (3, 2), to_device=True)
-    assert isinstance(img, DeviceImage) and img.shape == (16, 24) and img.dtype == np.float32
-    assert np.array_equal(img.to_numpy(), cellular((16, 24), (3, 2)))
 
 
 @pytest.mark.parametrize("kwargs", [dict(feature="f3"), dict(metric="l2"), dict(search="7x7"),

@@ -187,18 +187,6 @@ def test_effect_results_carry_meta(t08):
     assert not hasattr(plain, "meta")  # no invented metadata
 
 
-def test_half_device_images_in_every_float_effect(t08):
-    """A half DeviceImage goes in and comes out half, with the float32 result rounded."""
-    from gpgpu_fx.image import DeviceImage
-
-    img = np.asarray(read_image(t08))
-    d = DeviceImage.from_numpy(img)
-    for fn in (gpgpu_fx.mlaa, gpgpu_fx.grayscale, lambda a: gpgpu_fx.composite_ao(a, np.zeros(img.shape[:2], np.float32))):
-        out = fn(d)
-        want = fn(img.astype(np.float32))
-        assert out.dtype == np.float16
-        np.testing.assert_array_equal(np.asarray(out), np.asarray(want).astype(np.float16))
-
 
 # -- colour, views, pixel types -----------------------------------------------------------
 

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 import gpgpu_fx
-from gpgpu_fx.image import DeviceImage
 from gpgpu_fx.reference.grayscale import grayscale as ref_grayscale
 
 METHODS = ["seed", "rec709", "rec601"]
@@ -81,21 +80,6 @@ def test_float_not_clipped():
     assert np.allclose(out, 8.0, rtol=1e-6)
 
 
-def test_device_image_in_device_image_out():
-    rng = np.random.default_rng(5)
-    img = rng.integers(0, 256, (50, 70, 4), dtype=np.uint8)
-    d = DeviceImage.from_numpy(img)
-    out = gpgpu_fx.grayscale(d, "seed")
-    assert isinstance(out, DeviceImage) and out.shape == (50, 70)
-    assert np.array_equal(out.to_numpy(), gpgpu_fx.grayscale(img, "seed"))
-
-
-def test_deterministic_and_local_size_independent():
-    rng = np.random.default_rng(9)
-    img = rng.integers(0, 256, (300, 301, 4), dtype=np.uint8)
-    a = gpgpu_fx.grayscale(img)
-    b = gpgpu_fx.grayscale(img)
-    assert np.array_equal(a, b)
 
 
 def test_bad_input_is_a_usage_error():

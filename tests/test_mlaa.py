@@ -228,15 +228,6 @@ def test_float_threshold_is_on_the_display_scale():
     assert planes(img, threshold=16)["flags"][3].tolist() == [1] * 8
 
 
-def test_float16_and_device_images():
-    img = shapes2d.shapes(32, quick=True)[0].aliased
-    h = (img.astype(np.float32) / 255).astype(np.float16)
-    out = gpgpu_fx.mlaa(h)
-    assert out.dtype == np.float16
-    d = DeviceImage.from_numpy(img)
-    od = gpgpu_fx.mlaa(d)
-    assert isinstance(od, DeviceImage) and np.array_equal(od.to_numpy(), gpgpu_fx.mlaa(img))
-
 
 def test_depth_edges():
     rng = np.random.default_rng(5)

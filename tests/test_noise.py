@@ -255,11 +255,6 @@ def test_bad_parameters(dev):
         N.perlin((0, 8), 4, device=dev)
 
 
-def test_device_image_output(dev):
-    d = N.perlin((32, 48), 8.0, to_device=True, device=dev)
-    assert isinstance(d, gpgpu_fx.DeviceImage)
-    np.testing.assert_array_equal(d.to_numpy(), N.perlin((32, 48), 8.0, device=dev))
-
 
 def test_registered_as_generators():
     from gpgpu_fx.registry import get

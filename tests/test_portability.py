@@ -3,7 +3,9 @@
 No GPU is available to the project's CI, so this builds every effect's programs without
 ``-DGFX_POCL`` (the portable OpenCL C a GPU driver compiles: no clang builtins) and, in a
 second pass, also with the GPU work layout (one element per work-item, local size 64,
-no host-pointer buffers), and requires the same bits as the PoCL path.
+no host-pointer buffers), and requires the same bits as the PoCL path. Every registered
+effect's default call is checked so in tests/test_contract.py; the cases here are the other
+build variants and the functions that are not pipeline effects.
 """
 
 from __future__ import annotations
@@ -22,11 +24,8 @@ SCENE = gbuffer.box(160, 120)
 XYZ = (np.linspace(0, 50, 1000), np.linspace(3, 7, 1000), np.linspace(-5, 9, 1000))
 
 CASES = {
-    "grayscale seed u8": lambda d: gpgpu_fx.grayscale(IMG, "seed", device=d),
     "grayscale rec709 f32": lambda d: gpgpu_fx.grayscale(IMG.astype(np.float32) / 255, "rec709", device=d),
-    "mlaa u8": lambda d: gpgpu_fx.mlaa(IMG, device=d),
     "mlaa f32 luma": lambda d: gpgpu_fx.mlaa(IMG.astype(np.float32) / 255, edges="luma", device=d),
-    "ssao": lambda d: gpgpu_fx.ssao(SCENE.position, SCENE.normal, device=d),
     "ssao blur half-res": lambda d: gpgpu_fx.ssao(SCENE.position, SCENE.normal, blur=2, half_res=True, device=d),
     "cellular f2-f1": lambda d: gpgpu_fx.cellular((64, 64), 4, "f2-f1", device=d),
     "cellular manhattan 3x3": lambda d: gpgpu_fx.cellular((64, 64), 4, metric="manhattan", search="3x3", device=d),
