@@ -66,7 +66,7 @@ def main(out: Path) -> dict:
         p = gpgpu_fx.read_image(gb, "ViewLayer.Position")
         n = gpgpu_fx.read_image(gb, "ViewLayer.Normal")
         z = gpgpu_fx.read_image(gb, "ViewLayer.Depth.Z")
-        cycles = 1.0 - np.asarray(gpgpu_fx.read_image(gb, "ViewLayer.Ambient Occlusion"))[..., 0]
+        cycles = np.asarray(gpgpu_fx.read_image(gb, "ViewLayer.Ambient Occlusion"))[..., 0]
         radius = float(cam.get("ao_distance", 1.0))
         ao = gpgpu_fx.ssao(p, n, depth=z, radius=radius)
         ao_blur = gpgpu_fx.ssao(p, n, depth=z, radius=radius, blur=2)
@@ -78,7 +78,7 @@ def main(out: Path) -> dict:
         ao_art = gpgpu_fx.ssao(p, n, depth=z, radius=radius, estimator="article")
         facts["blender_ssao_article_corr"] = round(correlation(ao_art[valid], cycles[valid]), 3)
         facts["blender_ssao_article_rmse"] = round(rmse(ao_art[valid], cycles[valid]), 3)
-        to8 = lambda a: ((1 - np.clip(a, 0, 1)) * 255 + 0.5).astype(np.uint8)  # noqa: E731
+        to8 = lambda a: (np.clip(a, 0, 1) * 255 + 0.5).astype(np.uint8)  # noqa: E731 (AO: white = open)
         beauty = display(np.asarray(gpgpu_fx.read_image(gb, "ViewLayer.Combined"))[..., :3])
         gpgpu_fx.write_image(out / "blender_ao.jpg", side_by_side(beauty, to8(ao_blur), to8(cycles)))
 

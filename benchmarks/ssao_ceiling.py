@@ -51,8 +51,8 @@ def _cosine_rays(n: np.ndarray, rays: int, seed: int) -> np.ndarray:
 
 def screen_traced_ao(sc, thickness: float, rays: int = 256, steps: int = 24, back: bool = False,
                      seed: int = 0) -> np.ndarray:
-    """Occluded fraction of each pixel of scene ``sc`` with rays marched in screen space
-    (see the module docstring); H x W, background 0."""
+    """AO (open fraction, 1 = open) of each pixel of scene ``sc`` with rays marched in
+    screen space (see the module docstring); H x W, background 1."""
     P, N = sc.position.astype(np.float64), sc.normal.astype(np.float64)
     h, w = P.shape[:2]
     f = (h / 2) / math.tan(math.radians(sc.fov_y) / 2)  # the scenes' pinhole (gbuffer.render)
@@ -78,8 +78,8 @@ def screen_traced_ao(sc, thickness: float, rays: int = 256, steps: int = 24, bac
         behind = qz > zf + 1e-3
         inside = (qz < zback[ys, xs]) if back else (qz - zf < thickness)
         hit |= on & behind & inside
-    out = np.zeros(h * w)
-    out[idx] = hit.mean(1)
+    out = np.ones(h * w)
+    out[idx] = 1.0 - hit.mean(1)
     return out.reshape(h, w)
 
 

@@ -1,9 +1,9 @@
 // Monte-Carlo ray-traced ambient occlusion of an analytic scene: the ground truth SSAO is
 // calibrated against. Per G-buffer pixel (view-space P, N): `spp` cosine-weighted
 // hemisphere rays (stratified sqrt(spp) x sqrt(spp) grid, jittered by a seeded hash) from
-// P + eps N; the occluded fraction is the share hitting any primitive within ray length R.
-// Cosine weighting makes this the occluded part of the irradiance (the usual AO
-// definition, and the one the closed forms in gpgpu_fx.scenes.gbuffer use).
+// P + eps N; AO is the share of rays that hit no primitive within ray length R (1 = open,
+// as Cycles' AO pass). Cosine weighting makes this the open part of the irradiance (the
+// usual AO definition, and the one the closed forms in gpgpu_fx.scenes.gbuffer use).
 //
 // Primitives: 16 floats each, [0] = type.
 //   0 sphere: [1..3] centre, [4] radius
@@ -73,7 +73,7 @@ __kernel void aotrace(__global const float* restrict pos, __global const float* 
     float3 p = (float3)(pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]);
     float3 n = (float3)(nrm[3 * i], nrm[3 * i + 1], nrm[3 * i + 2]);
     if (!(p.z > 0.0f) || !isfinite(p.z) || !(dot(n, n) > 0.5f)) {
-        out[i] = 0.0f;
+        out[i] = 1.0f;
         return;
     }
     // Orthonormal basis around n (Duff et al., "Building an Orthonormal Basis, Revisited").
@@ -96,5 +96,5 @@ __kernel void aotrace(__global const float* restrict pos, __global const float* 
         float3 d = t1 * (sr * cos(phi)) + t2 * (sr * sin(phi)) + n * sqrt(fmax(0.0f, 1.0f - r2));
         hits += hit_any(prims, nprims, o, d, 0.0f, ray_len);
     }
-    out[i] = (float)hits / (float)(strata * strata);
+    out[i] = 1.0f - (float)hits / (float)(strata * strata);
 }

@@ -82,7 +82,7 @@ __kernel void ssao_prep(__global const float* restrict pos, __global const float
 //   [20] largest foreground depth (LOD's far), [21] status: 1 = fit usable; 0 too few
 //   foreground pixels, -1 no variation across the image, -2 X/Z (Y/Z) falls with the
 //   column (row): not a +z camera, -3 no focal length from world P and depth (ssao_main
-//   writes 0 everywhere unless 1; the host turns the code into a message).
+//   writes AO 1, open, everywhere unless 1; the host turns the code into a message).
 // Partial sums are per work-item over a strided subset of pixels (FIT_ITEMS items; the
 // host sizes the stride for ~20000 pixels, as the host fit). Positions are summed
 // relative to an item's first valid point and merged with Chan et al.'s pairwise
@@ -603,9 +603,9 @@ __kernel void ssao_main(__global const float* restrict zb, __global const float*
     float nn = n0 * n0 + n1 * n1 + n2 * n2;
     int ri = 2 * ((y & (RAND_SIZE - 1)) * RAND_SIZE + (x & (RAND_SIZE - 1)));
     float r0 = rnd[ri], r1 = rnd[ri + 1];
-    // background, or no usable normal: early out, occlusion 0 (a real skip on GPUs)
+    // background, or no usable normal: early out, AO 1 = open (a real skip on GPUs)
     if (!(z > 0.0f) || !(nn > 1e-12f) || !(nn < 1e30f) || !(xf[21] > 0.0f)) {
-        out[i] = 0.0f;
+        out[i] = 1.0f;
         return;
     }
     float ninv = 1.0f / gfx_sqrt(nn);
@@ -672,8 +672,9 @@ __kernel void ssao_main(__global const float* restrict zb, __global const float*
 #endif
     // contrast: v + k v (1 - v), monotone on [0, 1] for |k| <= 1; the role of the final
     // power of HBAO+ (PowerExponent) and XeGTAO (FinalValuePower), 1 - (1 - v)^p ~ the
-    // same with k = p - 1, without a pow() call (a scalar libm call on PoCL)
-    out[i] = v + contrast * v * (1.0f - v);
+    // same with k = p - 1, without a pow() call (a scalar libm call on PoCL). Written out
+    // as AO, 1 = open (the convention of Cycles', Arnold's and RenderMan's AO passes).
+    out[i] = 1.0f - (v + contrast * v * (1.0f - v));
 }
 
 // Depth-aware weight: Epanechnikov in the relative depth difference, 1 - t^2 with
@@ -715,7 +716,7 @@ __kernel void name(__global const float* restrict src, __global const float* res
             sum += wt * src[q];                                                           \
             wsum += wt;                                                                   \
         }                                                                                 \
-        dst[i] = (zp > 0.0f) ? sum / wsum : 0.0f; /* wsum >= 1 on foreground */          \
+        dst[i] = (zp > 0.0f) ? sum / wsum : 1.0f; /* wsum >= 1 on foreground */          \
     }                                                                                     \
 }
 BLUR_KERNEL(ssao_blur_h, y * w + S_CLAMPI(x + k, 0, w - 1))
@@ -752,7 +753,7 @@ __kernel void ssao_upsample(__global const float* restrict lo, __global const fl
     best = d01 < bd ? lo[q01] : best; bd = d01 < bd ? d01 : bd;
     best = d11 < bd ? lo[q11] : best;
     float v = (wsum > 1e-4f) ? sum / wsum : best;
-    out[i] = (zp > 0.0f) ? v : 0.0f;
+    out[i] = (zp > 0.0f) ? v : 1.0f;
 }
 
 // Every k-th pixel of every k-th row of a ch-channel float image, from element src_off
@@ -767,13 +768,14 @@ __kernel void ssao_decimate(__global const float* src, int src_off, int ch, int 
     for (int c = 0; c < ch; c++) dst[d + c] = src[s + c];
 }
 
-// The article's composite: colour (ambient) times (1 - AO); channels past RGB (alpha)
-// are kept. One work-item per pixel of a ch-channel float image.
+// The article's composite, colour (ambient) times AO (1 = open, as a renderer's AO
+// pass is multiplied); channels past RGB (alpha) are kept. One work-item per pixel of
+// a ch-channel float image.
 __kernel void composite_ao(__global const float* restrict color, __global const float* restrict ao,
                            int n, int ch, __global float* restrict out) {
     int i = get_global_id(0);
     if (i >= n) return;
-    float k = 1.0f - ao[i];
+    float k = ao[i];
     for (int c = 0; c < ch; c++) {
         float v = color[i * ch + c];
         out[i * ch + c] = (c < 3) ? v * k : v;

@@ -157,13 +157,13 @@ def run_demo(out_dir: str | Path = "gpgpu-fx-demo", bench: bool = True,
     final = read_image(out / "pipeline_out.exr", "R,G,B")
     ao = read_image(out / "pipeline_out.exr", "AO")
     save("final", "final.png", display(np.asarray(final)))
-    save("ao", "ao.png", ((1 - np.clip(ao, 0, 1)) * 255 + 0.5).astype(np.uint8))
+    save("ao", "ao.png", (np.clip(ao, 0, 1) * 255 + 0.5).astype(np.uint8))
     res.figures["pipeline_device_ms"] = float(run.stats.device_ms)
     res.figures["pipeline_peak_mib"] = run.stats.peak_bytes / 2**20
 
     step("tracing ground-truth AO")
     truth = trace_ao(sc, RAY_LEN, spp=64, seed=1)
-    save("ao_truth", "ao_raytraced.png", ((1 - np.clip(truth, 0, 1)) * 255 + 0.5).astype(np.uint8))
+    save("ao_truth", "ao_raytraced.png", (np.clip(truth, 0, 1) * 255 + 0.5).astype(np.uint8))
     valid = sc.valid
     res.figures["ssao_rmse_vs_raytraced"] = float(rmse(np.asarray(ao)[valid], truth[valid]))
     res.figures["ssao_corr_vs_raytraced"] = float(correlation(np.asarray(ao)[valid], truth[valid]))

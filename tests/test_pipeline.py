@@ -258,8 +258,8 @@ def test_sample_ssao_pipeline_synthetic(gframe, tmp_path):
     from scipy.ndimage import distance_transform_edt
 
     dist = distance_transform_edt(g[..., 6] > 7.2)
-    assert ao[(dist >= 1) & (dist < 4)].mean() > 0.03
-    assert ao[dist >= 40].max() < 1e-6
+    assert 1 - ao[(dist >= 1) & (dist < 4)].mean() > 0.03  # AO: 1 = open
+    assert ao[dist >= 40].min() > 1 - 1e-6
 
 
 def test_sample_ssao_pipeline_blender(blender_gbuffer, tmp_path):
@@ -272,7 +272,7 @@ def test_sample_ssao_pipeline_blender(blender_gbuffer, tmp_path):
     np.testing.assert_array_equal(img[..., :4], aa)
     np.testing.assert_array_equal(img[..., 4], ao)
     # Cycles' AO pass (1 = open) as a sanity bound: SSAO darkens where it is occluded
-    ref = 1 - read_image(blender_gbuffer, "ViewLayer.Ambient Occlusion")[..., 0]
+    ref = read_image(blender_gbuffer, "ViewLayer.Ambient Occlusion")[..., 0]
     assert np.corrcoef(ref.ravel(), ao.ravel())[0, 1] > 0.3
     z = np.asarray(rd["Depth"])
     fg = np.isfinite(z) & (z > 0)

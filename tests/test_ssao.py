@@ -31,14 +31,14 @@ def test_flat_plane_has_no_self_occlusion(tilt, estimator):
     sc = g.flat_plane(W, H, tilt)
     ao = fx.ssao(sc.position, sc.normal, radius=1.0, estimator=estimator)
     assert np.isfinite(ao).all()
-    assert ao.max() < 1e-3
+    assert ao.min() > 1 - 1e-3  # AO 1 = open
 
 
 def test_borders_no_darker_than_interior():
     sc = g.flat_plane(W, H, 30.0)
     ao = fx.ssao(sc.position, sc.normal, radius=2.0, intensity=50.0)  # amplify any leak
     border = np.concatenate([ao[0], ao[-1], ao[:, 0], ao[:, -1]])
-    assert border.max() <= ao[4:-4, 4:-4].max() + 1e-6
+    assert border.min() >= ao[4:-4, 4:-4].min() - 1e-6
 
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, 0.0, 1e10, -3.0])
@@ -51,14 +51,14 @@ def test_bad_depth_is_background_and_never_darkens(bad, scenes):
     pos[holes, 2] = bad
     ao = fx.ssao(pos, sc.normal, radius=1.0, fov_y=sc.fov_y)
     assert np.isfinite(ao).all()
-    assert (ao[holes] == 0).all()
-    assert ao.max() < 1e-3  # neighbours of the holes stay open
+    assert (ao[holes] == 1).all()  # background is open
+    assert ao.min() > 1 - 1e-3  # neighbours of the holes stay open
     # world-space path with a depth channel carrying the bad values
     z = sc.position[..., 2].copy()
     z[holes] = bad
     aw = fx.ssao(sc.world_position, g.flat_plane(W, H, 30.0).normal, depth=z, radius=1.0,
                  fov_y=sc.fov_y)
-    assert np.isfinite(aw).all() and (aw[holes] == 0).all()
+    assert np.isfinite(aw).all() and (aw[holes] == 1).all()
 
 
 def test_near_zero_depth_clamps_screen_radius(scenes):
@@ -89,7 +89,7 @@ def test_halo_width_at_depth_discontinuity(scenes):
     dist = distance_transform_edt(~boxes)
     # wall pixels more than R above the floor (truth: only the boxes can occlude them)
     # that SSAO makes darker than the ray-traced AO by 0.05 or more
-    halo = wall & (sc.world_position[..., 1] > 1.0) & (ao - rt > 0.05)
+    halo = wall & (sc.world_position[..., 1] > 1.0) & (rt - ao > 0.05)
     assert halo.any()  # the failure exists and is measured, not hidden
     width = dist[halo].max()
     assert width >= 2
@@ -99,7 +99,7 @@ def test_halo_width_at_depth_discontinuity(scenes):
     assert (dist[halo] <= reach + 1.5).all()
     # and the depth-aware blur does not widen it
     ab = fx.ssao(sc.position, sc.normal, radius=1.0, blur=2)
-    hb = wall & (sc.world_position[..., 1] > 1.0) & (ab - rt > 0.05)
+    hb = wall & (sc.world_position[..., 1] > 1.0) & (rt - ab > 0.05)
     assert dist[hb].max() <= width + 1.5
 
 
@@ -142,7 +142,7 @@ def test_kernel_matches_numpy_reference(opts, scenes):
     want = ref.ssao(pos, nrm, radius=1.0, **rk)
     assert got.dtype == np.float32 and got.shape == (H, W)
     assert np.abs(got - want).max() < 1e-5
-    assert got.max() > 0.1  # the scene does occlude
+    assert got.min() < 0.9  # the scene does occlude
 
 
 def test_odd_size_half_res_matches_reference():
@@ -159,14 +159,14 @@ def test_odd_size_half_res_matches_reference():
 def test_bias_and_scale_only_lessen_occlusion(estimator, scenes):
     """The article's bias (samples within it of the tangent plane do not occlude) and
     scale (weight 1 / (1 + d scale)) act in both estimators, and only ever take occlusion
-    away (contrast 0 keeps the output linear in each sample's weight)."""
+    away (contrast 0 keeps the output linear in each sample's weight): AO only rises."""
     sc = scenes["box"]
     base = dict(radius=1.0, estimator=estimator, contrast=0.0)
     a0 = fx.ssao(sc.position, sc.normal, **base, scale=0.0, bias=0.0)
     for kw in (dict(scale=0.0, bias=0.5), dict(scale=1.0, bias=0.0)):
         a1 = fx.ssao(sc.position, sc.normal, **base, **kw)
-        assert (a1 <= a0 + 1e-6).all()
-        assert a1[sc.valid].mean() < 0.95 * a0[sc.valid].mean()
+        assert (a1 >= a0 - 1e-6).all()
+        assert (1 - a1[sc.valid]).mean() < 0.95 * (1 - a0[sc.valid]).mean()
 
 
 def test_depth_levels_layout():
@@ -274,7 +274,7 @@ def test_device_image_call_downloads_nothing(case, scenes, monkeypatch):
     monkeypatch.undo()
     got = out.to_numpy()
     np.testing.assert_array_equal(got, want)
-    assert got.max() > 0.1
+    assert got.min() < 0.9
 
 
 def test_device_camera_fit_matches_host_fit(scenes):
@@ -298,11 +298,11 @@ def test_device_camera_fit_matches_host_fit(scenes):
     assert abs(got[12] - f) < 1e-3 * f
     np.testing.assert_allclose(got[:9].reshape(3, 3), Rm, atol=1e-4)  # the true camera
     np.testing.assert_allclose(got[9:12], -Rm @ eye, atol=1e-3)
-    # a buffer without foreground: status 0 and open occlusion, where the host fit raises
+    # a buffer without foreground: status 0 and AO 1 (open), where the host fit raises
     empty = np.full((H, W, 3), np.inf, np.float32)
     bad = fx.fit_camera_device(dev, up(empty), None, fx.FAR_DEFAULT, None).to_numpy()[0]
     assert bad[21] == 0.0
-    assert (fx.ssao(up(empty), up(sc.normal)).to_numpy() == 0).all()
+    assert (fx.ssao(up(empty), up(sc.normal)).to_numpy() == 1).all()
 
 
 # -- ray tracer vs closed forms ----------------------------------------------------------
@@ -323,8 +323,8 @@ def test_ray_tracer_matches_closed_forms(name, ray_len, scenes):
 def test_corner_closed_form_values():
     assert g.corner_ao(90.0) == pytest.approx(0.5)
     assert g.wall_ao(0.0, 1.0) == pytest.approx(0.5)  # a 90-degree corner at the edge
-    assert g.wall_ao(1.0, 1.0) == pytest.approx(0.0)
-    assert g.sphere_on_plane_ao(0.0, 1.0) == pytest.approx(1.0)
+    assert g.wall_ao(1.0, 1.0) == pytest.approx(1.0)  # AO: 1 = open
+    assert g.sphere_on_plane_ao(0.0, 1.0) == pytest.approx(0.0)
 
 
 # -- calibrated accuracy -----------------------------------------------------------------
@@ -436,7 +436,7 @@ def test_screen_ceiling_below_the_box_bar(holdout_data):
     mod = _ceiling()
     for tilt in (12.0, 60.0):
         sc = g.flat_plane(64, 48, tilt)
-        assert mod.screen_traced_ao(sc, np.inf, rays=16, steps=8).max() == 0.0
+        assert mod.screen_traced_ao(sc, np.inf, rays=16, steps=8).min() == 1.0
     sc, truth = next(d for d in holdout_data if d[0].name == "box")
     ao = mod.screen_traced_ao(sc, 0.0, rays=64, steps=12, back=True)
     assert rmse(ao, truth, sc.valid) < 0.05  # it does see the visible occluders
@@ -452,7 +452,7 @@ def _blender():
     N = np.asarray(read_image(BLENDER, "ViewLayer.Normal"), np.float32)
     z = np.asarray(read_image(BLENDER, "ViewLayer.Depth"), np.float32)
     z = z[..., 0] if z.ndim == 3 else z
-    cy = 1.0 - np.asarray(read_image(BLENDER, "ViewLayer.Ambient Occlusion"), np.float32)[..., 0]
+    cy = np.asarray(read_image(BLENDER, "ViewLayer.Ambient Occlusion"), np.float32)[..., 0]
     return P, N, z, cy
 
 
@@ -504,7 +504,7 @@ def test_composite_ao():
     col = rng.random((8, 9, 4)).astype(np.float32)
     ao = rng.random((8, 9)).astype(np.float32)
     out = fx.composite_ao(col, ao)
-    np.testing.assert_allclose(out[..., :3], col[..., :3] * (1 - ao[..., None]), rtol=1e-6)
+    np.testing.assert_allclose(out[..., :3], col[..., :3] * ao[..., None], rtol=1e-6)
     np.testing.assert_array_equal(out[..., 3], col[..., 3])
 
 

@@ -15,14 +15,15 @@ EPILOG = """examples:
   gpgpu-fx ssao shared_gbuffer.exr -o ao.exr                 # Blender: ViewLayer.* found
   gpgpu-fx ssao gbuf.exr -o ao.png --position P --normal N --depth Z --radius 0.5
   gpgpu-fx ssao beachball.exr -o ao.exr --fov 40             # depth only: P, N derived
-  gpgpu-fx ssao shared_gbuffer.exr -o lit.exr --composite     # colour x (1 - AO)
+  gpgpu-fx ssao shared_gbuffer.exr -o lit.exr --composite     # colour x AO
   gpgpu-fx ssao shared_gbuffer.exr -o copy.exr --add-channel  # AO added to a copy
   gpgpu-fx ssao shared_gbuffer.exr -o ao.exr --estimator article  # Mendez's sum, faster
 
 Channels are detected (Blender ViewLayer.Position/Normal/Depth, P/N/Z, position/normal/
 depth); flags override. With a depth channel, P/N are taken as world-space (the
 occlusion term only needs distances and angles); without one, as view-space (camera
-looking down +z, y down). AO out: 0 = open, 1 = fully occluded."""
+looking down +z, y down). AO out: 1 = open, 0 = fully occluded, as Cycles', Arnold's and
+RenderMan's AO passes (the first release wrote occlusion, 0 = open)."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -58,7 +59,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="random-texture seed (default 0)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--composite", action="store_true",
-                   help="write colour x (1 - AO) (colour: ViewLayer.Combined or RGBA)")
+                   help="write colour x AO (colour: ViewLayer.Combined or RGBA)")
     g.add_argument("--add-channel", action="store_true",
                    help="write a copy of the input EXR with AO added (all parts and channels kept)")
     p.set_defaults(func=run)

@@ -187,13 +187,13 @@ def _failures(ctx: BenchContext, data) -> None:
         ks = sorted(k for k, e in errs.items() if e[1] > 50)
         series[name] = ([float(k) for k in ks], [float(np.sqrt(errs[k][0] / errs[k][1])) for k in ks])
     tilts = [0.5, 1, 2, 5, 10, 30, 60, 89]
-    flat = [float(fx.ssao(p.position, p.normal, radius=RADIUS).max())
+    flat = [float(1 - fx.ssao(p.position, p.normal, radius=RADIUS).min())
             for p in (gbuffer.flat_plane(160, 120, t) for t in tilts)]
     ctx.failures.append(FailureSeries("ssao", "error at grazing angles",
                                       "angle between normal and view ray (degrees, bin start)",
                                       "RMSE vs ray-traced AO", series))
     ctx.failures.append(FailureSeries("ssao", "flat plane self-occlusion vs view tilt",
-                                      "view tilt below the horizon (degrees)", "max occlusion (should be 0)",
+                                      "view tilt below the horizon (degrees)", "max darkening, 1 - min AO (should be 0)",
                                       {"16 samples": (tilts, flat)}, log_x=True))
 
 
@@ -207,7 +207,7 @@ def _blender_note(ctx: BenchContext) -> None:
     N = np.asarray(read_image(BLENDER, "ViewLayer.Normal"), np.float32)
     z = np.asarray(read_image(BLENDER, "ViewLayer.Depth"), np.float32)
     z = z[..., 0] if z.ndim == 3 else z
-    cy = 1.0 - np.asarray(read_image(BLENDER, "ViewLayer.Ambient Occlusion"), np.float32)[..., 0]
+    cy = np.asarray(read_image(BLENDER, "ViewLayer.Ambient Occlusion"), np.float32)[..., 0]
     m = (z > 0) & (z < 1e9)
     parts = []
     for name, kw in (("16", {}), ("32", dict(samples=32)), ("16+blur2", dict(blur=2)),

@@ -5,7 +5,8 @@ the helpers a depth-only file needs (:func:`position_from_depth`,
 :func:`normals_from_position`).
 
 View space follows the article: camera at the origin looking down +z, x right, y down
-(row index), depth = +z. Occlusion out: float32 H x W, 0 = open, 1 = fully occluded.
+(row index), depth = +z. AO out: float32 H x W, 1 = open, 0 = fully occluded (the
+convention of Cycles', Arnold's and RenderMan's AO passes).
 The article's sample pattern is read by one of two estimators: ``"slice"`` (the
 default) takes each pattern direction's samples as the horizon of a slice through the
 view vector and integrates the visible arc in closed form (GTAO's, Jimenez et al. 2016);
@@ -342,7 +343,7 @@ def fit_camera_device(dev: Device, pos: DeviceImage, depth: DeviceImage | None, 
     pixels; the world-space focal length from 16384 hashed pixel pairs; the rotation by
     Horn's quaternion method instead of an SVD), so the camera agrees with the host fit
     to float precision, not bit for bit. A degenerate buffer (too few foreground pixels,
-    no variation) gives status 0 and occlusion 0 everywhere where the host fit raises.
+    no variation) gives status 0 and AO 1 (open) everywhere where the host fit raises.
     ``full_max``: LOD's far from every pixel, not the subset."""
     h, w = pos.height, pos.width
     stride = max(1, int(math.sqrt(h * w / FIT_PIXELS)))
@@ -654,7 +655,8 @@ def ssao(
     Returns
     -------
     numpy.ndarray or DeviceImage
-        float32 H x W occlusion, 0 = open, 1 = fully occluded; background pixels 0.
+        float32 H x W ambient occlusion, 1 = open, 0 = fully occluded (as Cycles', Arnold's
+        and RenderMan's AO passes); background pixels 1.
     """
     if quality is not None:
         if quality != "auto":
@@ -936,7 +938,7 @@ def auto_quality(position, normal, *, error_budget: float = 0.03, **kw) -> dict:
 
 @register("composite_ao", inputs=("color", "ao"))
 def composite_ao(color, ao, device: Device | None = None):
-    """The article's composite: colour (ambient) times ``1 - ao``; alpha kept.
+    """The article's composite: colour (ambient) times ``ao``; alpha kept.
 
     Parameters
     ----------
@@ -944,7 +946,8 @@ def composite_ao(color, ao, device: Device | None = None):
         H x W x C float image (C >= 3; numpy is converted to float32, 8-bit to 0-1) or a
         float32 DeviceImage.
     ao
-        H x W occlusion from :func:`ssao` (0 = open, 1 = occluded).
+        H x W ambient occlusion from :func:`ssao` (1 = open, 0 = occluded), or a
+        renderer's AO pass.
 
     Returns
     -------

@@ -56,9 +56,10 @@ def occlusion(z, n, back_z, cam: Camera, radius: float, samples: int, intensity:
               window: tuple[float, float] = (1.0, 0.0), tangent: bool = False,
               contrast: float = 0.0, radius_power: float = 1.0, slice_: bool = False,
               mips: bool = True) -> np.ndarray:
-    """The article's occlusion term summed over its sample pattern (see ssao.cl);
-    ``own_ok``: pixels with a usable normal (others get 0 but still occlude); ``mips``:
-    samples read the decimated depth level of the pixel's outermost offset."""
+    """The article's occlusion term summed over its sample pattern (see ssao.cl), out as
+    AO (1 = open); ``own_ok``: pixels with a usable normal (others get 1 but still
+    occlude); ``mips``: samples read the decimated depth level of the pixel's outermost
+    offset."""
     h, w = z.shape
     ys, xs = np.mgrid[0:h, 0:w]
     iters = samples // 4
@@ -213,7 +214,7 @@ def occlusion(z, n, back_z, cam: Camera, radius: float, samples: int, intensity:
         v = np.minimum(ao * f32(intensity) / count, f32(1))
     v = v + f32(contrast) * v * (f32(1) - v)
     keep = (z > 0) if own_ok is None else (z > 0) & own_ok
-    return np.where(keep, v, f32(0)).astype(np.float32)
+    return np.where(keep, f32(1) - v, f32(1)).astype(np.float32)
 
 
 def s_arcf(c):
@@ -247,7 +248,7 @@ def blur(ao, z, radius: int):
             s += wt * out[qy, qx]
             ws += wt
         with np.errstate(divide="ignore", invalid="ignore"):
-            out = np.where(z > 0, s / ws, f32(0)).astype(np.float32)
+            out = np.where(z > 0, s / ws, f32(1)).astype(np.float32)
     return out
 
 
@@ -276,7 +277,7 @@ def upsample(lo, lz, z):
         bd = np.where(take, d, bd)
     with np.errstate(divide="ignore", invalid="ignore"):
         v = np.where(ws > f32(1e-4), s / ws, best)
-    return np.where(z > 0, v, f32(0)).astype(np.float32)
+    return np.where(z > 0, v, f32(1)).astype(np.float32)
 
 
 def ssao(position, normal, samples=16, radius=1.0, intensity=None, scale=None, bias=None,

@@ -3,14 +3,17 @@
 Each scene is a few primitives (infinite planes, spheres, oriented boxes) seen by a
 pinhole camera, rendered by exact ray casting to view-space position / normal buffers
 (camera at the origin looking down +z, x right, y down: the SSAO convention) plus a
-back-face position buffer. Ground truth:
+back-face position buffer. Ground truth, as AO: the cosine-weighted open fraction of the
+hemisphere, 1 = open, 0 = fully occluded (the convention of renderers' AO passes):
 
-* closed forms (cosine-weighted occluded fraction):
+* closed forms, 1 minus the occluded fraction:
   - sphere of radius r resting on a plane, floor point at horizontal distance x from the
-    contact point, infinite rays: r^3 / (x^2 + r^2)^(3/2) (the sphere's form factor);
+    contact point: occluded r^3 / (x^2 + r^2)^(3/2) (the sphere's form factor), for rays
+    of length x or more (the longest ray that meets the sphere first there is tangent to
+    it, of length x);
   - floor point at distance x from a perpendicular infinite wall, rays capped at R,
-    a = x / R: (acos a - a sqrt(1 - a^2)) / pi;
-  - dihedral corner of interior angle alpha, infinite rays: (1 + cos alpha) / 2;
+    a = x / R: occluded (acos a - a sqrt(1 - a^2)) / pi;
+  - dihedral corner of interior angle alpha, infinite rays: occluded (1 + cos alpha) / 2;
 * :func:`trace_ao`: Monte-Carlo ray-traced AO (``clkernels/aotrace.cl``) for any scene,
   cosine-weighted hemisphere, rays capped at R, seeded.
 """
@@ -30,23 +33,23 @@ SPHERE, PLANE, BOX = 0, 1, 2
 
 # -- closed forms -----------------------------------------------------------------------
 def sphere_on_plane_ao(x, r: float):
-    """Occluded fraction of a floor point at horizontal distance ``x`` from the contact
-    point of a sphere of radius ``r`` (infinite rays)."""
+    """AO (open fraction) of a floor point at horizontal distance ``x`` from the contact
+    point of a sphere of radius ``r``, for rays of length ``x`` or more."""
     x = np.asarray(x, np.float64)
-    return r**3 / (x * x + r * r) ** 1.5
+    return 1.0 - r**3 / (x * x + r * r) ** 1.5
 
 
 def wall_ao(x, ray_len: float):
-    """Occluded fraction of a floor point at distance ``x`` from a perpendicular infinite
+    """AO (open fraction) of a floor point at distance ``x`` from a perpendicular infinite
     wall with rays capped at ``ray_len``."""
     a = np.clip(np.asarray(x, np.float64) / ray_len, 0.0, 1.0)
-    return (np.arccos(a) - a * np.sqrt(1.0 - a * a)) / np.pi
+    return 1.0 - (np.arccos(a) - a * np.sqrt(1.0 - a * a)) / np.pi
 
 
 def corner_ao(alpha_deg: float) -> float:
-    """Occluded fraction of any point on one face of an infinite dihedral corner of
+    """AO (open fraction) of any point on one face of an infinite dihedral corner of
     interior angle ``alpha_deg`` (infinite rays)."""
-    return (1.0 + math.cos(math.radians(alpha_deg))) / 2.0
+    return (1.0 - math.cos(math.radians(alpha_deg))) / 2.0
 
 
 # -- scene description ------------------------------------------------------------------
@@ -214,10 +217,10 @@ def sphere_on_plane(width: int = 320, height: int = 240, r: float = 1.0) -> Scen
     wp, pid = sc.world_position, sc.prim_id
 
     def cf(ray_len: float) -> np.ndarray:
-        if np.isfinite(ray_len):  # the closed form is for infinite rays
-            return np.full(pid.shape, np.nan)
+        # floor points within ray_len of the contact point: every ray that meets the
+        # sphere meets it within reach
         x = np.hypot(wp[..., 0], wp[..., 2])
-        return np.where(pid == 0, sphere_on_plane_ao(x, r), np.nan)
+        return np.where((pid == 0) & (x <= ray_len), sphere_on_plane_ao(x, r), np.nan)
 
     sc.closed_form["sphere_on_plane"] = cf
     return sc
@@ -292,9 +295,10 @@ def flat_plane(width: int, height: int, tilt_deg: float, fov_y: float = 60.0) ->
 def trace_ao(scene: Scene, ray_len: float, spp: int = 256, seed: int = 0,
              position: np.ndarray | None = None, normal: np.ndarray | None = None,
              device: Device | None = None) -> np.ndarray:
-    """Monte-Carlo ray-traced AO of ``scene`` (occluded fraction, 0 = open), H x W float32.
+    """Monte-Carlo ray-traced AO of ``scene`` (open fraction: 1 = open, 0 = fully
+    occluded), H x W float32.
 
-    ``spp`` is rounded to a square (stratified); ``ray_len`` may be ``inf``. Background 0.
+    ``spp`` is rounded to a square (stratified); ``ray_len`` may be ``inf``. Background 1.
     ``position``/``normal`` default to the scene's buffers (pass others, e.g. a subset).
     """
     dev = device or get_device()
