@@ -9,6 +9,7 @@
 //   0 sphere: [1..3] centre, [4] radius
 //   1 plane:  [1..3] unit normal n, [4] d  (points with dot(n, x) = d)
 //   2 box:    [1..3] centre, [4..6] half extents, [7..9] [10..12] [13..15] unit axes
+//   3 capped cylinder: [1..3] centre, [4] radius, [5] half length, [7..9] unit axis
 #include "common.h"
 
 inline uint hash_u32(uint x) {  // PCG-style integer hash (O'Neill's PCG output function)
@@ -39,6 +40,34 @@ inline int hit_any(__global const float* prims, int nprims, float3 o, float3 d, 
             float dn = dot(n, d);
             if (dn != 0.0f) {
                 float t = (q[4] - dot(n, o)) / dn;
+                if (t > tmin && t < tmax) return 1;
+            }
+        } else if (type == 3) {
+            // the ray's interval inside the infinite cylinder, clipped to the caps' slab
+            float3 ax = (float3)(q[7], q[8], q[9]);
+            float3 rel = o - (float3)(q[1], q[2], q[3]);
+            float oa = dot(rel, ax), da = dot(d, ax);
+            float3 op = rel - oa * ax, dp = d - da * ax;
+            float A = dot(dp, dp), B = dot(op, dp), C = dot(op, op) - q[4] * q[4];
+            float tn = -INFINITY, tf = INFINITY;
+            if (A > 1e-12f) {
+                float disc = B * B - A * C;
+                if (disc < 0.0f) continue;
+                float s = sqrt(disc);
+                tn = (-B - s) / A;
+                tf = (-B + s) / A;
+            } else if (C > 0.0f) {
+                continue;
+            }
+            if (fabs(da) < 1e-12f) {
+                if (fabs(oa) > q[5]) continue;
+            } else {
+                float ta = (-q[5] - oa) / da, tb = (q[5] - oa) / da;
+                tn = fmax(tn, fmin(ta, tb));
+                tf = fmin(tf, fmax(ta, tb));
+            }
+            if (tn <= tf) {
+                float t = tn > tmin ? tn : tf;
                 if (t > tmin && t < tmax) return 1;
             }
         } else {

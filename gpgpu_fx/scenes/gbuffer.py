@@ -1,6 +1,7 @@
 """Analytic G-buffer scenes and ground-truth ambient occlusion.
 
-Each scene is a few primitives (infinite planes, spheres, oriented boxes) seen by a
+Each scene is a few primitives (infinite planes, spheres, oriented boxes, capped
+cylinders) seen by a
 pinhole camera, rendered by exact ray casting to view-space position / normal buffers
 (camera at the origin looking down +z, x right, y down: the SSAO convention) plus a
 back-face position buffer. Ground truth:
@@ -25,7 +26,7 @@ import numpy as np
 from ..image import DeviceImage
 from ..runtime import Device, get_device
 
-SPHERE, PLANE, BOX = 0, 1, 2
+SPHERE, PLANE, BOX, CYLINDER = 0, 1, 2, 3
 
 
 # -- closed forms -----------------------------------------------------------------------
@@ -105,6 +106,11 @@ def _prim_to_view(kind: int, params: dict, Rm: np.ndarray, eye: np.ndarray) -> n
         pt = Rm @ (np.asarray(params["point"], float) - eye)
         q[1:4] = n
         q[4] = n @ pt
+    elif kind == CYLINDER:
+        q[1:4] = Rm @ (np.asarray(params["center"], float) - eye)
+        q[4], q[5] = params["radius"], params["half_length"]
+        ax = Rm @ np.asarray(params["axis"], float)
+        q[7:10] = ax / np.linalg.norm(ax)
     else:
         q[1:4] = Rm @ (np.asarray(params["center"], float) - eye)
         q[4:7] = params["half"]
@@ -138,6 +144,8 @@ def _intersect(q: np.ndarray, d: np.ndarray):
         t = np.where((t > 0) & np.isfinite(t), t, np.inf)
         nrm = np.broadcast_to(n, d.shape).copy()
         return t, nrm, inf
+    if kind == CYLINDER:
+        return _intersect_cylinder(q, d)
     c, he = q[1:4], q[4:7]
     axes = q[7:16].reshape(3, 3)
     tn = np.full(n_rays, -np.inf)
@@ -161,6 +169,36 @@ def _intersect(q: np.ndarray, d: np.ndarray):
     nrm = axes[an] * sgn[:, None]
     tb_ = np.where((tn <= tf) & (tf > 0), tf, np.inf)
     return t, nrm, tb_
+
+
+def _intersect_cylinder(q: np.ndarray, d: np.ndarray):
+    """Capped cylinder (centre, radius, half length, unit axis): the ray's interval inside
+    the infinite cylinder meets the slab between the caps, as for a box."""
+    c, r, hl, ax = q[1:4], q[4], q[5], q[7:10]
+    oa, da = -(c @ ax), d @ ax
+    op = -c - oa * ax
+    dp = d - da[:, None] * ax
+    A = (dp * dp).sum(1)
+    B = dp @ op
+    C = op @ op - r * r
+    disc = B * B - A * C
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.sqrt(np.maximum(disc, 0.0))
+        ts0 = np.where(A > 1e-15, (-B - s) / A, np.where(C <= 0, -np.inf, np.inf))
+        ts1 = np.where(A > 1e-15, (-B + s) / A, np.where(C <= 0, np.inf, -np.inf))
+        ta, tb = (-hl - oa) / da, (hl - oa) / da
+    side_ok = (disc >= 0) | (A <= 1e-15)
+    par = np.abs(da) < 1e-15
+    tc0 = np.where(par, np.where(abs(oa) <= hl, -np.inf, np.inf), np.minimum(ta, tb))
+    tc1 = np.where(par, np.where(abs(oa) <= hl, np.inf, -np.inf), np.maximum(ta, tb))
+    tn, tf = np.maximum(ts0, tc0), np.minimum(ts1, tc1)
+    ok = side_ok & (tn <= tf)
+    t = np.where(ok & (tn > 0), tn, np.inf)
+    p = d * np.where(np.isfinite(t), t, 0.0)[:, None]
+    radial = p - c - ((p - c) @ ax)[:, None] * ax
+    cap = -np.sign(da)[:, None] * ax
+    nrm = np.where((ts0 >= tc0)[:, None], radial / r, cap)
+    return t, nrm, np.where(ok & (tf > 0), tf, np.inf)
 
 
 def render(name: str, objects: list[tuple[int, dict]], cam: Camera, width: int, height: int,
