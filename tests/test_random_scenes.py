@@ -101,7 +101,7 @@ def test_sphere_on_plane_matches_closed_form():
     # beyond reach the capped truth is more open than the infinite-ray form
     far = (c.scene.prim_id == 0) & (x > c.ray_len + 0.5)
     assert far.sum() > 100
-    assert np.mean(c.truth[far] - (1 - gb.sphere_on_plane_ao(x[far], 1.0))) > 0
+    assert np.mean(c.truth[far] - gb.sphere_on_plane_ao(x[far], 1.0)) > 0
 
 
 def test_lying_cylinder_closed_form():
@@ -116,7 +116,7 @@ def test_lying_cylinder_closed_form():
     assert side.sum() > 1000
     np.testing.assert_allclose(np.hypot(wp[..., 0], wp[..., 1] - r)[side], r, atol=1e-5)
     floor = sc.prim_id == 0
-    occ = gb.trace_ao(sc, math.inf, spp=1024, seed=3)
+    occ = 1 - gb.trace_ao(sc, math.inf, spp=1024, seed=3)  # AO is 1 = open
     d = (occ - r * r / (wp[..., 0] ** 2 + r * r))[floor]
     assert abs(d.mean()) < 0.002 and np.sqrt(np.mean(d * d)) < 0.01
 
@@ -133,7 +133,7 @@ def test_cylinder_cap_closed_form():
     n = 4096  # the same floor point in every pixel: each pixel draws its own rays
     p = np.tile((Rm @ (np.zeros(3) - eye)).astype(np.float32), (1, n, 1))
     nv = np.tile((Rm @ np.array([0.0, 1.0, 0.0])).astype(np.float32), (1, n, 1))
-    occ = gb.trace_ao(sc, math.inf, spp=64, seed=5, position=p, normal=nv)
+    occ = 1 - gb.trace_ao(sc, math.inf, spp=64, seed=5, position=p, normal=nv)  # AO is 1 = open
     assert occ.mean() == pytest.approx(a * a / (a * a + h * h), abs=0.005)
 
 

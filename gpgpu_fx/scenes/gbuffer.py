@@ -1,10 +1,9 @@
 """Analytic G-buffer scenes and ground-truth ambient occlusion.
 
 Each scene is a few primitives (infinite planes, spheres, oriented boxes, capped
-cylinders) seen by a
-pinhole camera, rendered by exact ray casting to view-space position / normal buffers
-(camera at the origin looking down +z, x right, y down: the SSAO convention) plus a
-back-face position buffer. Ground truth, as AO: the cosine-weighted open fraction of the
+cylinders) seen by a pinhole camera, rendered by exact ray casting to view-space position
+/ normal buffers (camera at the origin looking down +z, x right, y down: the SSAO
+convention) plus a back-face position buffer. Ground truth, as AO: the cosine-weighted open fraction of the
 hemisphere, 1 = open, 0 = fully occluded (the convention of renderers' AO passes):
 
 * closed forms, 1 minus the occluded fraction:

@@ -33,9 +33,8 @@ kind. :func:`sphere_on_plane_case` is the named validation scene of issue 14: a 
 of radius r resting on a plane with rays 3.3 r long, where the floor's AO has the closed
 form 1 - r^3 / (x^2 + r^2)^1.5 (see there for where it holds).
 
-Truth convention: **AO 1 = open, 0 = fully occluded** (Cycles' AO pass), background 1.
-:func:`gbuffer.trace_ao` returns the occluded fraction; :func:`_open_fraction` is the one
-place that converts it.
+Truth convention: **AO 1 = open, 0 = fully occluded** (Cycles' AO pass), background 1, as
+:func:`gbuffer.trace_ao` and the closed forms give it.
 """
 
 from __future__ import annotations
@@ -367,9 +366,8 @@ def layout(kind: str, index: int, *, split: str = "validation") -> Layout:
 
 
 def _open_fraction(scene: Scene, ray_len: float, spp: int, seed: int) -> np.ndarray:
-    """Ray-traced AO as 1 = open (Cycles' convention): :func:`gbuffer.trace_ao` returns the
-    occluded fraction (0 = open, background 0), so this is 1 minus it, background 1."""
-    return (1.0 - gb.trace_ao(scene, ray_len, spp=spp, seed=seed)).astype(np.float32)
+    """Ray-traced AO as 1 = open (Cycles' convention), background 1."""
+    return gb.trace_ao(scene, ray_len, spp=spp, seed=seed).astype(np.float32)
 
 
 def render_case(lay: Layout, *, width: int = 160, height: int = 120, spp: int = 1024) -> Case:
@@ -430,7 +428,7 @@ def sphere_on_plane_case(*, ratio: float = SPHERE_ON_PLANE_RATIO, width: int = 3
     wp = sc.world_position
     x = np.hypot(wp[..., 0], wp[..., 2])
     with np.errstate(invalid="ignore"):
-        exact = np.where((sc.prim_id == 0) & (x <= ray_len), 1.0 - gb.sphere_on_plane_ao(x, r), np.nan)
+        exact = np.where((sc.prim_id == 0) & (x <= ray_len), gb.sphere_on_plane_ao(x, r), np.nan)
     name = f"sphere_on_plane_{ratio:g}x"
     return Case(name, "sphere_on_plane", "validation", sc, ray_len, 2 * r,
                 _open_fraction(sc, ray_len, spp, 314159), exact.astype(np.float32))
