@@ -4,7 +4,6 @@ forms, calibrated accuracy, helpers, CLI."""
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,8 +13,9 @@ from gpgpu_fx.quality import correlation, rmse
 from gpgpu_fx.reference import ssao as ref
 from gpgpu_fx.scenes import gbuffer as g
 
-DATA = Path(__file__).resolve().parents[1] / ".." / "shared" / "data"
-BLENDER = DATA / "blender" / "shared_gbuffer.exr"
+from .conftest import ROOT, SHARED_DATA, run_cli
+
+BLENDER = SHARED_DATA / "blender" / "shared_gbuffer.exr"
 W, H = 160, 120
 
 
@@ -421,7 +421,7 @@ def test_accuracy_bar_on_box(holdout_data):
 def _ceiling():
     import importlib.util
 
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "ssao_ceiling.py"
+    path = ROOT / "benchmarks" / "ssao_ceiling.py"
     spec = importlib.util.spec_from_file_location("ssao_ceiling", path)
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
@@ -563,22 +563,20 @@ def test_registered_for_pipelines():
 def test_cli_blender_add_channel(tmp_path):
     if not BLENDER.exists():
         pytest.skip("shared Blender G-buffer not present")
-    from cli.main import main
     from gpgpu_fx.io import image_info, read_image
 
     out = tmp_path / "copy.exr"
-    assert main(["ssao", str(BLENDER), "-o", str(out), "--add-channel"]) == 0
+    assert run_cli("ssao", str(BLENDER), "-o", str(out), "--add-channel").returncode == 0
     src, dst = image_info(BLENDER), image_info(out)
     assert [p.channels for p in dst.parts[:-1]] == [p.channels for p in src.parts]
     assert dst.parts[-1].channels == ["ViewLayer.SSAO.Y"]
     ao = np.asarray(read_image(out, "ViewLayer.SSAO.Y"))
     assert np.isfinite(ao).all() and 0 <= ao.min() and ao.max() <= 1
-    assert main(["ssao", str(tmp_path / "missing.exr"), "-o", str(tmp_path / "x.exr")]) == 1
+    assert run_cli("ssao", str(tmp_path / "missing.exr"), "-o", str(tmp_path / "x.exr")).returncode == 1
 
 
 @pytest.mark.parametrize("names", [("P", "N", None), ("position", "normal", None), ("P", "N", "Z")])
 def test_cli_detects_channel_names(names, tmp_path, scenes):
-    from cli.main import main
     from gpgpu_fx.io import read_image, write_image
 
     sc = scenes["box"]
@@ -593,14 +591,14 @@ def test_cli_detects_channel_names(names, tmp_path, scenes):
     src = tmp_path / "gbuf.exr"
     write_image(src, np.concatenate(arrs, axis=2), channels=chans)
     out = tmp_path / "ao.exr"
-    assert main(["ssao", str(src), "-o", str(out)]) == 0
+    assert run_cli("ssao", str(src), "-o", str(out)).returncode == 0
     got = np.asarray(read_image(out))
     got = got[..., 0] if got.ndim == 3 else got
     want = fx.ssao(pos, sc.normal, radius=1.0)
     assert np.abs(got - want).max() < 2e-3
-    assert main(["ssao", str(src), "-o", str(out), "--estimator", "slice"]) == 0
+    assert run_cli("ssao", str(src), "-o", str(out), "--estimator", "slice").returncode == 0
     got = np.asarray(read_image(out))
     got = got[..., 0] if got.ndim == 3 else got
     assert np.abs(got - fx.ssao(pos, sc.normal, radius=1.0, estimator="slice")).max() < 2e-3
     # flags override detection: a wrong layer name is a one-line channel error (exit 1)
-    assert main(["ssao", str(src), "-o", str(out), "--position", "nosuch"]) == 1
+    assert run_cli("ssao", str(src), "-o", str(out), "--position", "nosuch").returncode == 1
