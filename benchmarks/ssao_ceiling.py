@@ -1,44 +1,63 @@
-"""The ceiling of screen-space AO on the analytic scenes: how close can any method that
-reads only the G-buffer come to ray-traced AO?
+"""The ceiling of screen-space AO: how close can any method that reads only the G-buffer
+come to ray-traced AO?
 
     python benchmarks/ssao_ceiling.py [--rays 256] [--steps 24] [--scenes box ...]
+    python benchmarks/ssao_ceiling.py --cycles [FILE.exr ...] [--json benchmarks/data/ceilings.json]
 
-For every foreground pixel of the held-out rendering (the one the accuracy bar reads,
-160x120) this traces the same cosine-weighted rays as the ground truth (length 1, the
-calibration's radius) but against the screen instead of the scene: a ray point is
-inside an object when it lies behind the visible surface of the pixel it projects to
-and by less than a thickness T (the usual screen-space ray-marching test, e.g. McGuire
-and Mara, "Efficient GPU Screen-Space Ray Tracing", JCGT 2014). The surface depth there
-is exact, not the pixel's depth: the eye ray through the point meets the pixel's own
-tangent plane (all the scenes are planes and boxes, a sphere), so no quantisation
-error enters. With ``back``, the thickness is exact too: inside means between the front
-and the back face seen at that pixel (the back-face buffer). What is left is what the
-screen cannot hold: surfaces hidden behind others and surfaces off screen.
+For every foreground pixel this traces cosine-weighted rays of the truth's length but
+against the screen instead of the scene: a ray point is inside an object when it lies
+behind the visible surface of the pixel it projects to and by less than a thickness T
+(the usual screen-space ray-marching test, e.g. McGuire and Mara, "Efficient GPU
+Screen-Space Ray Tracing", JCGT 2014). The surface depth there is exact, not the pixel's
+depth: the eye ray through the point meets that pixel's own tangent plane (from its
+position and normal), so no quantisation error enters. With ``back`` (analytic scenes),
+the thickness is exact too: inside means between the front and the back face seen at that
+pixel (the back-face buffer). What is left is what the screen cannot hold: surfaces
+hidden behind others and surfaces off screen. All thicknesses are marched at once (the
+test per T is one comparison on the same ray points).
 
-Prints RMSE / correlation against the ray-traced truth per scene and thickness. Costs
-3-4 minutes per scene at 256 rays on 2 cores (numpy); ``--rays 64`` for a quick look.
+Analytic scenes (default): the held-out rendering the accuracy bar reads (160x120), rays of
+the calibration's length; prints RMSE / correlation against the ray-traced truth per
+scene and thickness.
+
+``--cycles``: every Cycles G-buffer given (default: ``../shared/data/blender`` and the
+renders of ``benchmarks/cycles_scenes.py`` in ``benchmarks/data/cycles`` and
+:func:`gpgpu_fx.scenes.cycles.cache_dir`), at full resolution, rays capped at the file's AO
+distance, compared with its AO pass (1 = open) over foreground pixels. The ceiling of a
+scene is the best correlation over the thicknesses; each scene's figures are merged into
+the JSON file (``--json``) as ``{"cycles": {name: {...}}}``, which the calibration and the
+bench read through :func:`gpgpu_fx.scenes.cycles.ceilings`.
+
+Cost: numpy on 2 cores, about 10-20 s per 10,000 foreground pixels at 256 rays x 24 steps;
+``--rays 64`` for a quick look.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
+import sys
+import time
+from pathlib import Path
 
 import numpy as np
 
-from gpgpu_fx.calibrate import RAY_LEN, holdout
-from gpgpu_fx.quality import correlation, rmse
+ROOT = Path(__file__).resolve().parents[1]
+THICKNESS = (0.25, 0.5, 1.0, math.inf)          # the analytic default (boxes 0.7-1.2 deep)
+CYCLES_THICKNESS = (0.1, 0.25, 0.5, 1.0, 2.0, math.inf)
+CHUNK = 2048                                     # pixels marched together
 
 
-def _cosine_rays(n: np.ndarray, rays: int, seed: int) -> np.ndarray:
+def _cosine_rays(n: np.ndarray, rays: int, rng: np.random.Generator, phase: np.ndarray) -> np.ndarray:
     """Stratified cosine-weighted directions about each normal (pixels x rays x 3), the
-    tangent frame of Duff et al. (JCGT 2017), each pixel's set turned by its own angle so
-    the pattern's bias becomes noise instead of structure."""
-    rng = np.random.default_rng(seed)
+    tangent frame of Duff et al. (JCGT 2017), each pixel's set turned by its own ``phase``
+    (in turns) so the pattern's bias becomes noise instead of structure; the strata's
+    jitter comes from ``rng`` (the same for every pixel)."""
     s = max(1, int(round(math.sqrt(rays))))
     u1 = ((np.arange(s)[:, None] + rng.random((s, s))) / s).ravel()
     u2 = ((np.arange(s)[None, :] + rng.random((s, s))) / s).ravel()
-    phi = 2 * np.pi * (u2[None, :] + rng.random((len(n), 1)))
+    phi = 2 * np.pi * (u2[None, :] + phase[:, None])
     r = np.sqrt(u1)[None, :]
     lx, ly, lz = r * np.cos(phi), r * np.sin(phi), np.sqrt(1 - u1)[None, :]
     sg = np.where(n[:, 2] >= 0, 1.0, -1.0)
@@ -49,62 +68,178 @@ def _cosine_rays(n: np.ndarray, rays: int, seed: int) -> np.ndarray:
     return t1[:, None] * lx[..., None] + t2[:, None] * ly[..., None] + n[:, None] * lz[..., None]
 
 
+def march(P: np.ndarray, N: np.ndarray, mask: np.ndarray, focal: float, ray_len: float,
+          thicknesses, *, rays: int = 256, steps: int = 24, seed: int = 0,
+          zback: np.ndarray | None = None) -> dict:
+    """Screen-marched occlusion of each foreground pixel of a view-space G-buffer (camera
+    looking down +z, y down, principal point at the centre, ``focal`` in pixels) for every
+    thickness in ``thicknesses`` (and ``"back"`` when ``zback``, the back-face depth, is
+    given): dict of H x W float64 occluded fractions, background 0."""
+    h, w = mask.shape
+    P = np.asarray(P, np.float64)
+    N = np.asarray(N, np.float64)
+    # each pixel's tangent plane n . x = c, gathered as one 4-float row
+    plane = np.zeros((h * w, 4), np.float32)
+    plane[:, :3] = N.reshape(-1, 3)
+    with np.errstate(invalid="ignore"):
+        c = (P * N).sum(-1).ravel()
+    plane[:, 3] = np.where(mask.ravel(), c, np.nan)
+    zb = None if zback is None else np.asarray(zback, np.float32).ravel()
+    idx = np.flatnonzero(mask.ravel())
+    rng = np.random.default_rng(seed)
+    phase = rng.random(len(idx))
+    base = rng.bit_generator.state  # every chunk's strata jitter is the same draw
+    keys = [float(t) for t in thicknesses] + (["back"] if zb is not None else [])
+    out = {k: np.zeros(h * w) for k in keys}
+    ts = ((np.arange(steps) + 0.5) / steps * ray_len).astype(np.float32)
+    for c0 in range(0, len(idx), CHUNK):
+        sel = idx[c0:c0 + CHUNK]
+        p, n = P.reshape(-1, 3)[sel], N.reshape(-1, 3)[sel]
+        rng.bit_generator.state = base
+        dirs = _cosine_rays(n, rays, rng, phase[c0:c0 + CHUNK]).astype(np.float32)
+        o = (p + n * 1e-3).astype(np.float32)[:, None]  # off the surface by 1e-3 (the truth's own)
+        hit = {k: np.zeros(dirs.shape[:2], bool) for k in keys}
+        for t in ts:
+            q = o + dirs * t
+            qx, qy, qz = q[..., 0], q[..., 1], q[..., 2]
+            front = qz > 1e-6
+            inv = focal / np.where(front, qz, 1.0)
+            xs = np.floor(qx * inv + w / 2)
+            ys = np.floor(qy * inv + h / 2)
+            on = front & (xs >= 0) & (xs < w) & (ys >= 0) & (ys < h)
+            flat = (np.clip(ys, 0, h - 1) * w + np.clip(xs, 0, w - 1)).astype(np.intp)
+            g = plane[flat]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                # depth of the eye ray through q on the tangent plane: z = c qz / (q . n)
+                zf = g[..., 3] * qz / (qx * g[..., 0] + qy * g[..., 1] + qz * g[..., 2])
+            gap = qz - zf
+            near = on & (gap > 1e-3)  # behind the surface seen there (NaN: background)
+            for k in keys:
+                if k == "back":
+                    hit[k] |= near & (qz < zb[flat])
+                else:
+                    hit[k] |= near & (gap < k)
+        for k in keys:
+            out[k][sel] = hit[k].mean(1)
+    return {k: v.reshape(h, w) for k, v in out.items()}
+
+
 def screen_traced_ao(sc, thickness: float, rays: int = 256, steps: int = 24, back: bool = False,
-                     seed: int = 0) -> np.ndarray:
-    """Occluded fraction of each pixel of scene ``sc`` with rays marched in screen space
-    (see the module docstring); H x W, background 0."""
-    P, N = sc.position.astype(np.float64), sc.normal.astype(np.float64)
-    h, w = P.shape[:2]
+                     seed: int = 0, ray_len: float | None = None) -> np.ndarray:
+    """Occluded fraction of each pixel of analytic scene ``sc`` with rays marched in screen
+    space (see the module docstring); H x W, background 0. ``ray_len`` defaults to the
+    calibration's."""
+    if ray_len is None:
+        from gpgpu_fx.calibrate import RAY_LEN as ray_len
+    h = sc.position.shape[0]
     f = (h / 2) / math.tan(math.radians(sc.fov_y) / 2)  # the scenes' pinhole (gbuffer.render)
-    zback = sc.back_position[..., 2].astype(np.float64)
-    idx = np.flatnonzero(sc.valid.ravel())
-    p, n = P.reshape(-1, 3)[idx], N.reshape(-1, 3)[idx]
-    dirs = _cosine_rays(n, rays, seed)
-    hit = np.zeros((len(idx), dirs.shape[1]), bool)
-    for t in (np.arange(steps) + 0.5) / steps * RAY_LEN:
-        q = p[:, None] + dirs * t + n[:, None] * 1e-3  # off the surface by 1e-3 (the truth's own)
-        qz = q[..., 2]
-        front = qz > 1e-6
-        zs = np.where(front, qz, 1.0)
-        xs = np.floor(q[..., 0] / zs * f + w / 2).astype(int)
-        ys = np.floor(q[..., 1] / zs * f + h / 2).astype(int)
-        on = front & (xs >= 0) & (xs < w) & (ys >= 0) & (ys < h)
-        xs, ys = np.clip(xs, 0, w - 1), np.clip(ys, 0, h - 1)
-        sp, sn = P[ys, xs], N[ys, xs]
-        eye = q / np.linalg.norm(q, axis=-1, keepdims=True)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            zf = (sp * sn).sum(-1) / (eye * sn).sum(-1) * eye[..., 2]  # the tangent plane's depth
-        zf = np.where(np.isfinite(sp[..., 2]), zf, np.inf)
-        behind = qz > zf + 1e-3
-        inside = (qz < zback[ys, xs]) if back else (qz - zf < thickness)
-        hit |= on & behind & inside
-    out = np.zeros(h * w)
-    out[idx] = hit.mean(1)
-    return out.reshape(h, w)
+    r = march(sc.position, sc.normal, sc.valid, f, ray_len, [] if back else [thickness],
+              rays=rays, steps=steps, seed=seed,
+              zback=sc.back_position[..., 2] if back else None)
+    return r["back" if back else float(thickness)]
+
+
+def _analytic(a) -> dict:
+    from gpgpu_fx.calibrate import RAY_LEN, holdout
+    from gpgpu_fx.quality import correlation, rmse
+
+    print(f"screen-space ray-marched AO vs ray-traced AO, held-out set, {a.rays} rays x "
+          f"{a.steps} steps (RMSE / correlation; bar 0.05 / 0.95)")
+    res = {}
+    for sc, truth in holdout():
+        if a.scenes and sc.name not in a.scenes:
+            continue
+        m = sc.valid
+        h = sc.position.shape[0]
+        f = (h / 2) / math.tan(math.radians(sc.fov_y) / 2)
+        occ = march(sc.position, sc.normal, m, f, RAY_LEN, a.thickness or THICKNESS,
+                    rays=a.rays, steps=a.steps, zback=sc.back_position[..., 2])
+        row = {("inf" if k == math.inf else str(k)): dict(rmse=rmse(v, truth, m), correlation=correlation(v, truth, m))
+               for k, v in occ.items()}
+        res[sc.name] = row
+        print(f"  {sc.name:7s} " + "  ".join(
+            f"{'back faces' if k == 'back' else 'T=' + k} {v['rmse']:.3f}/{v['correlation']:.3f}"
+            for k, v in row.items()), flush=True)
+    return res
+
+
+def _cycles_files(given) -> list[Path]:
+    from gpgpu_fx.scenes import cycles
+
+    if given:
+        return [Path(p) for p in given]
+    return cycles.find(*cycles.default_folders())
+
+
+def _cycles(a) -> dict:
+    from gpgpu_fx.quality import correlation, rmse
+    from gpgpu_fx.scenes import cycles
+
+    files = _cycles_files(a.cycles)
+    if not files:
+        sys.exit("ssao_ceiling: no Cycles G-buffers found; render some with "
+                 "benchmarks/cycles_scenes.py or name files after --cycles")
+    thick = a.thickness or CYCLES_THICKNESS
+    print(f"screen-space ray-marched AO vs Cycles' AO pass, full resolution, {a.rays} rays x "
+          f"{a.steps} steps (correlation / RMSE per thickness)")
+    res = {}
+    for path in files:
+        g = cycles.load(path)
+        t0 = time.perf_counter()
+        occ = march(g.view_position(), g.view_normal(), g.mask, g.focal_px, g.ao_distance, thick,
+                    rays=a.rays, steps=a.steps)
+        per = {}
+        for k, v in occ.items():
+            ao = 1.0 - v
+            per["inf" if k == math.inf else f"{k:g}"] = dict(
+                correlation=round(correlation(ao, g.ao, g.mask), 4), rmse=round(rmse(ao, g.ao, g.mask), 4))
+        best = max(per, key=lambda k: per[k]["correlation"])
+        res[g.name] = dict(file=str(path.name), folder=str(path.parent), resolution=list(g.shape[::-1]),
+                           ao_distance=g.ao_distance, rays=a.rays, steps=a.steps,
+                           thickness=per, best_thickness=best,
+                           correlation=per[best]["correlation"], rmse=per[best]["rmse"],
+                           seconds=round(time.perf_counter() - t0, 1))
+        print(f"  {g.name:22s} ceiling {per[best]['correlation']:.3f} (T = {best}, RMSE "
+              f"{per[best]['rmse']:.3f}); " + "  ".join(
+                  f"T={k} {v['correlation']:.3f}/{v['rmse']:.3f}" for k, v in per.items())
+              + f"  [{res[g.name]['seconds']:.0f} s]", flush=True)
+        if a.json:
+            _merge(a.json, "cycles", {g.name: res[g.name]})
+    return res
+
+
+def _merge(path: Path, section: str, rows: dict) -> None:
+    """Merge ``rows`` into ``section`` of the JSON file (written through a temporary name)."""
+    data = json.loads(path.read_text()) if path.is_file() else {}
+    data.setdefault(section, {}).update(rows)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(data, indent=1, sort_keys=True) + "\n")
+    tmp.replace(path)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--rays", type=int, default=256, help="rays per pixel (a square; 256)")
     ap.add_argument("--steps", type=int, default=24, help="points per ray (24)")
-    ap.add_argument("--thickness", type=float, nargs="*", default=[0.25, 0.5, 1.0, math.inf],
-                    help="object thicknesses to try, world units (the scenes' boxes are "
-                         "0.7-1.2 deep)")
-    ap.add_argument("--scenes", nargs="*", default=None, help="scene names (default all)")
+    ap.add_argument("--thickness", type=float, nargs="*", default=None,
+                    help="object thicknesses to try, world units (analytic: 0.25 0.5 1 inf, "
+                         "the scenes' boxes are 0.7-1.2 deep; Cycles: 0.1 0.25 0.5 1 2 inf)")
+    ap.add_argument("--scenes", nargs="*", default=None, help="analytic scene names (default all)")
+    ap.add_argument("--cycles", nargs="*", default=None, metavar="FILE",
+                    help="Cycles G-buffers instead of the analytic scenes (none named: all found)")
+    ap.add_argument("--json", type=Path, default=None,
+                    help="merge the figures into this JSON file (--cycles default: "
+                         "benchmarks/data/ceilings.json)")
     a = ap.parse_args()
-    print(f"screen-space ray-marched AO vs ray-traced AO, held-out set, {a.rays} rays x "
-          f"{a.steps} steps (RMSE / correlation; bar 0.05 / 0.95)")
-    for sc, truth in holdout():
-        if a.scenes and sc.name not in a.scenes:
-            continue
-        m = sc.valid
-        cells = []
-        for T in a.thickness:
-            ao = screen_traced_ao(sc, T, a.rays, a.steps)
-            cells.append(f"T={T:g} {rmse(ao, truth, m):.3f}/{correlation(ao, truth, m):.3f}")
-        ao = screen_traced_ao(sc, 0.0, a.rays, a.steps, back=True)
-        cells.append(f"back faces {rmse(ao, truth, m):.3f}/{correlation(ao, truth, m):.3f}")
-        print(f"  {sc.name:7s} " + "  ".join(cells), flush=True)
+    if a.cycles is not None:
+        if a.json is None:
+            a.json = ROOT / "benchmarks" / "data" / "ceilings.json"
+        _cycles(a)
+    else:
+        res = _analytic(a)
+        if a.json:
+            _merge(a.json, "analytic", res)
 
 
 if __name__ == "__main__":
