@@ -3,6 +3,7 @@ come to ray-traced AO?
 
     python benchmarks/ssao_ceiling.py [--rays 256] [--steps 24] [--scenes box ...]
     python benchmarks/ssao_ceiling.py --cycles [FILE.exr ...] [--json benchmarks/data/ceilings.json]
+    python benchmarks/ssao_ceiling.py --random [--json benchmarks/data/ceilings.json]
 
 For every foreground pixel this traces cosine-weighted rays of the truth's length but
 against the screen instead of the scene: a ray point is inside an object when it lies
@@ -13,12 +14,15 @@ depth: the eye ray through the point meets that pixel's own tangent plane (from 
 position and normal), so no quantisation error enters. With ``back`` (analytic scenes),
 the thickness is exact too: inside means between the front and the back face seen at that
 pixel (the back-face buffer). What is left is what the screen cannot hold: surfaces
-hidden behind others and surfaces off screen. All thicknesses are marched at once (the
-test per T is one comparison on the same ray points).
+hidden behind others and surfaces off screen. All thicknesses are marched at once: a ray
+is blocked at thickness T when its smallest gap behind a seen surface is below T.
 
 Analytic scenes (default): the held-out rendering the accuracy bar reads (160x120), rays of
 the calibration's length; prints RMSE / correlation against the ray-traced truth per
 scene and thickness.
+
+``--random``: the random analytic validation set (:mod:`gpgpu_fx.scenes.random_scenes`), each
+scene at its own ray length, thicknesses in units of its object size, and the back faces.
 
 ``--cycles``: every Cycles G-buffer given (default: ``../shared/data/blender`` and the
 renders of ``benchmarks/cycles_scenes.py`` in ``benchmarks/data/cycles`` and
@@ -28,7 +32,7 @@ scene is the best correlation over the thicknesses; each scene's figures are mer
 the JSON file (``--json``) as ``{"cycles": {name: {...}}}``, which the calibration and the
 bench read through :func:`gpgpu_fx.scenes.cycles.ceilings`.
 
-Cost: numpy on 2 cores, about 10-20 s per 10,000 foreground pixels at 256 rays x 24 steps;
+Cost: numpy, one core; the seconds per scene are printed (and kept in the JSON);
 ``--rays 64`` for a quick look.
 """
 
@@ -98,7 +102,10 @@ def march(P: np.ndarray, N: np.ndarray, mask: np.ndarray, focal: float, ray_len:
         rng.bit_generator.state = base
         dirs = _cosine_rays(n, rays, rng, phase[c0:c0 + CHUNK]).astype(np.float32)
         o = (p + n * 1e-3).astype(np.float32)[:, None]  # off the surface by 1e-3 (the truth's own)
-        hit = {k: np.zeros(dirs.shape[:2], bool) for k in keys}
+        # a ray hits at thickness T when some point is behind a surface by less than T: so
+        # keep each ray's smallest such gap and compare it with every T at the end
+        mingap = np.full(dirs.shape[:2], np.inf, np.float32)
+        back_hit = np.zeros(dirs.shape[:2], bool)
         for t in ts:
             q = o + dirs * t
             qx, qy, qz = q[..., 0], q[..., 1], q[..., 2]
@@ -114,13 +121,11 @@ def march(P: np.ndarray, N: np.ndarray, mask: np.ndarray, focal: float, ray_len:
                 zf = g[..., 3] * qz / (qx * g[..., 0] + qy * g[..., 1] + qz * g[..., 2])
             gap = qz - zf
             near = on & (gap > 1e-3)  # behind the surface seen there (NaN: background)
-            for k in keys:
-                if k == "back":
-                    hit[k] |= near & (qz < zb[flat])
-                else:
-                    hit[k] |= near & (gap < k)
+            np.minimum(mingap, np.where(near, gap, np.inf), out=mingap)
+            if zb is not None:
+                back_hit |= near & (qz < zb[flat])
         for k in keys:
-            out[k][sel] = hit[k].mean(1)
+            out[k][sel] = (back_hit if k == "back" else mingap < k).mean(1)
     return {k: v.reshape(h, w) for k, v in out.items()}
 
 
@@ -160,6 +165,36 @@ def _analytic(a) -> dict:
         print(f"  {sc.name:7s} " + "  ".join(
             f"{'back faces' if k == 'back' else 'T=' + k} {v['rmse']:.3f}/{v['correlation']:.3f}"
             for k, v in row.items()), flush=True)
+    return res
+
+
+def _random(a) -> dict:
+    """The ceiling on the random analytic validation set (gpgpu_fx.scenes.random_scenes),
+    with the back faces as well as each thickness."""
+    from gpgpu_fx.quality import correlation, rmse
+    from gpgpu_fx.scenes import random_scenes
+
+    print(f"screen-space ray-marched AO vs ray-traced AO, random validation scenes, {a.rays} rays x "
+          f"{a.steps} steps (correlation / RMSE; best thickness in units of the object size)")
+    res = {}
+    for c in random_scenes.validation_set():
+        sc, m = c.scene, c.mask
+        f = (sc.position.shape[0] / 2) / math.tan(math.radians(sc.fov_y) / 2)
+        thick = [t * c.size for t in (a.thickness or (0.1, 0.25, 0.5, 1.0, 2.0))] + [math.inf]
+        occ = march(sc.position, sc.normal, m, f, c.ray_len, thick, rays=a.rays, steps=a.steps,
+                    zback=sc.back_position[..., 2])
+        per = {}
+        for k, v in occ.items():
+            key = k if k == "back" else ("inf" if k == math.inf else f"{k / c.size:g}")
+            per[key] = dict(correlation=round(correlation(1 - v, c.truth, m), 4),
+                            rmse=round(rmse(1 - v, c.truth, m), 4))
+        best = max((k for k in per if k != "back"), key=lambda k: per[k]["correlation"])
+        res[c.name] = dict(ray_ratio=round(c.ray_ratio, 3), rays=a.rays, steps=a.steps,
+                           thickness=per, best_thickness=best,
+                           correlation=per[best]["correlation"], rmse=per[best]["rmse"])
+        print(f"  {c.name:24s} ray/size {c.ray_ratio:4.2f}  ceiling {per[best]['correlation']:.3f} "
+              f"(T = {best} x size, RMSE {per[best]['rmse']:.3f}); back faces "
+              f"{per['back']['correlation']:.3f}/{per['back']['rmse']:.3f}", flush=True)
     return res
 
 
@@ -231,8 +266,15 @@ def main() -> None:
     ap.add_argument("--json", type=Path, default=None,
                     help="merge the figures into this JSON file (--cycles default: "
                          "benchmarks/data/ceilings.json)")
+    ap.add_argument("--random", action="store_true",
+                    help="the random analytic validation scenes instead (thicknesses in units of "
+                         "each scene's object size)")
     a = ap.parse_args()
-    if a.cycles is not None:
+    if a.random:
+        res = _random(a)
+        if a.json:
+            _merge(a.json, "random", res)
+    elif a.cycles is not None:
         if a.json is None:
             a.json = ROOT / "benchmarks" / "data" / "ceilings.json"
         _cycles(a)
