@@ -26,9 +26,12 @@ def test_help_lists_subcommands():
 
 
 def test_devices_lists_pocl():
-    proc = run_cli("devices", env={"COLUMNS": "200"})
+    proc = run_cli("devices")
     assert proc.returncode == 0
-    assert "Portable Computing Language" in proc.stdout and "*" in proc.stdout
+    default = [ln for ln in proc.stdout.splitlines() if ln.startswith("* ")]
+    # piped: the default device on one whole line, its name not cut to fit a terminal
+    assert len(default) == 1 and "Portable Computing Language / " in default[0], proc.stdout
+    assert "…" not in proc.stdout
 
 
 def test_grayscale_png(tmp_path):
@@ -111,3 +114,13 @@ def test_bench_json_and_chart(tmp_path):
         if not r["baseline"]:
             assert r["device_ms"] > 0 and r["error"] <= 1.0
     assert (tmp_path / "b.png").stat().st_size > 1000
+    # piped (not a terminal): one complete line per setting, with every figure the JSON has
+    lines = proc.stdout.splitlines()
+    for r in data["rows"]:
+        row = [ln for ln in lines if ln.startswith(f"  {r['setting']}")]
+        assert len(row) == 1, f"{r['setting']!r} not on one line in:\n{proc.stdout}"
+        if r["device_ms"] is not None:
+            assert "device " in row[0] and " ms" in row[0]
+        for key in r.get("extra", {}):
+            assert f"{key}=" in row[0]
+    assert not any(ch in proc.stdout for ch in "│┃━─…")  # no table drawing, nothing cut
