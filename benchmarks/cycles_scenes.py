@@ -47,9 +47,6 @@ import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))  # run from a checkout without installing
-
 # scene -> AO distances rendered
 AO_DISTANCES = {
     "floaters": (0.5, 1.5, 3.0),

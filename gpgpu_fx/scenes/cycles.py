@@ -146,10 +146,28 @@ def load(path: str | os.PathLike) -> CyclesGBuffer:
                          ao, mask, float(camera["ao_distance"]), camera)
 
 
-_CHECKOUT = Path(__file__).resolve().parents[2]  # the repository root in a checkout
-SHARED_DIR = _CHECKOUT.parent / "shared" / "data" / "blender"
-DATA_DIR = _CHECKOUT / "benchmarks" / "data" / "cycles"
-CEILINGS = _CHECKOUT / "benchmarks" / "data" / "ceilings.json"
+
+
+def checkout() -> Path | None:
+    """The repository checkout the benchmark data lives in: ``$GPGPU_FX_CHECKOUT`` when set,
+    else the source tree of an editable install; None for an installed package alone."""
+    env = os.environ.get("GPGPU_FX_CHECKOUT")
+    if env:
+        return Path(env).resolve()
+    root = Path(__file__).resolve().parents[2]
+    return root if (root / "benchmarks").is_dir() else None
+
+
+def shared_dir() -> Path | None:
+    """``../shared/data/blender`` beside the checkout (None without a checkout)."""
+    root = checkout()
+    return root.parent / "shared" / "data" / "blender" if root else None
+
+
+def data_dir() -> Path | None:
+    """The committed renders, ``benchmarks/data/cycles`` of the checkout."""
+    root = checkout()
+    return root / "benchmarks" / "data" / "cycles" if root else None
 
 
 def cache_dir() -> Path:
@@ -170,16 +188,18 @@ def find(*folders: str | os.PathLike) -> list[Path]:
 
 
 def default_folders() -> tuple[Path, ...]:
-    """Where Cycles G-buffers are looked for: ``../shared/data/blender`` beside a checkout,
-    the checkout's ``benchmarks/data/cycles`` and :func:`cache_dir`."""
-    return SHARED_DIR, DATA_DIR, cache_dir()
+    """Where Cycles G-buffers are looked for: :func:`shared_dir`, :func:`data_dir` (when
+    there is a checkout) and :func:`cache_dir`."""
+    return tuple(p for p in (shared_dir(), data_dir(), cache_dir()) if p is not None)
 
 
 def ceilings(path: str | os.PathLike | None = None) -> dict:
     """The screen-space ceilings ``benchmarks/ssao_ceiling.py --cycles`` measured, by scene
     name (the file's stem): ``{"correlation", "rmse", "best_thickness", "thickness":
-    {T: {"correlation", "rmse"}}, ...}``; empty when the file is absent."""
-    p = Path(path) if path else CEILINGS
-    if not p.is_file():
+    {T: {"correlation", "rmse"}}, ...}``, from ``path`` (default: the checkout's
+    ``benchmarks/data/ceilings.json``); empty when the file is absent."""
+    root = checkout()
+    p = Path(path) if path else (root / "benchmarks" / "data" / "ceilings.json" if root else None)
+    if p is None or not p.is_file():
         return {}
     return json.loads(p.read_text()).get("cycles", {})
