@@ -19,6 +19,75 @@
 #define GFX_INLINE inline
 #endif
 
+// ---- SSAO's wrappers (scalar S_*, 8-wide V8_*) -----------------------------------------
+// Scalar: clang builtins on PoCL (they lower to LLVM intrinsics), OpenCL built-ins
+// elsewhere (docs/pocl.md#library-calls).
+#ifdef GFX_POCL
+#define S_FLOOR(x) __builtin_floorf(x)
+#define S_FMAX(a, b) __builtin_fmaxf(a, b)
+#define S_FMIN(a, b) __builtin_fminf(a, b)
+#define S_FABS(x) __builtin_fabsf(x)
+#else
+#define S_FLOOR(x) floor(x)
+#define S_FMAX(a, b) fmax(a, b)
+#define S_FMIN(a, b) fmin(a, b)
+#define S_FABS(x) fabs(x)
+#endif
+#define S_INLINE GFX_INLINE
+#define S_CLAMPI(v, lo, hi) ((v) < (lo) ? (lo) : ((v) > (hi) ? (hi) : (v)))
+
+// 8-wide: kernels that compute eight pixels per work-item in float8 / int8 arithmetic
+// (docs/pocl.md#explicit-vectors). On PoCL the OpenCL vector built-ins are calls into its
+// library, so these name the LLVM intrinsics themselves (an asm label on a declaration
+// makes clang emit the intrinsic); elsewhere they are the OpenCL built-ins. Minimum and
+// maximum are selects, which lower to vector instructions on every target.
+#ifdef GFX_POCL
+float8 __attribute__((overloadable)) gfx_v8_sqrt(float8 x) __asm("llvm.sqrt.v8f32");
+float8 __attribute__((overloadable)) gfx_v8_floor(float8 x) __asm("llvm.floor.v8f32");
+float8 __attribute__((overloadable)) gfx_v8_fabs(float8 x) __asm("llvm.fabs.v8f32");
+uint8 __attribute__((overloadable)) gfx_v8_popcount(uint8 x) __asm("llvm.ctpop.v8i32");
+#define V8_SQRT(x) gfx_v8_sqrt(x)
+#define V8_FLOOR(x) gfx_v8_floor(x)
+#define V8_FABS(x) gfx_v8_fabs(x)
+#define V8_POPCOUNT(x) gfx_v8_popcount(x)
+#else
+#define V8_SQRT(x) sqrt(x)
+#define V8_FLOOR(x) floor(x)
+#define V8_FABS(x) fabs(x)
+#define V8_POPCOUNT(x) popcount(x)
+#endif
+#define V8_MIN(a, b) ((a) < (b) ? (a) : (b))
+#define V8_MAX(a, b) ((a) > (b) ? (a) : (b))
+#define V8_CLAMP(v, lo, hi) V8_MIN(V8_MAX(v, lo), hi)
+// eight floats of the __global float buffer `buf` at the int8 indices `ix`: the AVX2
+// gather instruction where the target has it (its intrinsic, named as above), else one
+// load per lane (also under GFX_TARGET_ARCH, below, unless GFX_TARGET_AVX2 says that CPU
+// model has AVX2)
+#if defined(GFX_POCL) && defined(__AVX2__) && (!defined(GFX_TARGET_ARCH) || defined(GFX_TARGET_AVX2))
+float8 __attribute__((overloadable)) gfx_v8_gather(float8 src, const __global char* base, int8 ix,
+                                                   float8 mask, char scale)
+    __asm("llvm.x86.avx2.gather.d.ps.256");
+#define V8_GATHER(buf, ix) gfx_v8_gather((float8)(0.0f), (const __global char*)(buf), (ix), \
+                                         as_float8((int8)(-1)), 4)
+#else
+#define V8_GATHER(buf, ix) ((float8)((buf)[(ix).s0], (buf)[(ix).s1], (buf)[(ix).s2], (buf)[(ix).s3], \
+                                     (buf)[(ix).s4], (buf)[(ix).s5], (buf)[(ix).s6], (buf)[(ix).s7]))
+#endif
+// int8 lane numbers 0..7
+#define V8_LANES ((int8)(0, 1, 2, 3, 4, 5, 6, 7))
+
+// GFX_TARGET_ARCH (a -D build option, e.g. -DGFX_TARGET_ARCH=znver3): compile the kernel
+// a macro marks with GFX_ARCH_ATTR for that CPU model's code generation and cost tables,
+// to see what LLVM decides there (benchmarks/ssao_speed.py --target-cpu).
+#define GFX_STR2(x) #x
+#define GFX_STR(x) GFX_STR2(x)
+#if defined(GFX_POCL) && defined(GFX_TARGET_ARCH)
+#define GFX_ARCH_ATTR __attribute__((target("arch=" GFX_STR(GFX_TARGET_ARCH))))
+#else
+#define GFX_ARCH_ATTR
+#endif
+// ---- end of SSAO's wrappers ------------------------------------------------------------
+
 // Chris Wellons' lowbias32 integer hash: counter-based randomness for seeded, work-group
 // independent results (cellular feature points, moving-noise coin tosses). The host has
 // the same function in numpy uint32 arithmetic.

@@ -1,168 +1,292 @@
-"""Calibrate SSAO against ray-traced ambient occlusion.
+"""Calibrate SSAO's internals on one set of scenes and report on another.
 
-As XeGTAO tuned its constants against a 512-spp path-traced reference, this fits the
-article's ``intensity``, ``scale`` and ``bias`` plus the refinements (radius multiplier,
-occluder distance cutoff and its falloff, final contrast) so that ``ssao(P, N,
-radius=R)`` approximates ray-traced AO with rays of length R, on the analytic scenes of
-:mod:`gpgpu_fx.scenes.gbuffer` (sphere on a plane, wall, corner, boxes before a wall),
-one parameter set per sample count (and one for the back-face buffer). Objective: the
-pooled squared error over all foreground pixels of all scenes, plus half the worst
-scene's, plus a small term in the worst scene's (1 - correlation).
+The fitted internals of :func:`gpgpu_fx.ssao` (:class:`gpgpu_fx.effects.ssao.Tuning`: the
+thickness model, the step spacing, the radius multiplier, the default intensity and tone
+curve) are fitted, as XeGTAO tuned its constants against a path-traced reference, to
+ray-traced AO with the same ray length, on the **fit part**:
 
-The fit uses one rendering (:data:`FIT`: 192x144, ray seed 7); :data:`HOLDOUT` (160x120,
-ray seed 11: other pixels, other noise, other screen radii) is never fitted and is what
-the tests' accuracy bar reads, so the recorded error is not the fit's own.
+* the ``fit`` split of the random analytic scenes (:mod:`gpgpu_fx.scenes.random_scenes`:
+  clutter, floating objects, thin structures, concave corners, mixed; random cameras;
+  ray lengths from a quarter of to five times the object size), their truth traced by
+  :func:`gpgpu_fx.scenes.gbuffer.trace_ao`;
+* the Cycles G-buffers of the scenes in ``FIT_CYCLES`` (``benchmarks/cycles_scenes.py``
+  renders them at several AO distances, and the shared Blender scene), against Cycles' own
+  AO pass.
 
-``python -m gpgpu_fx.calibrate`` prints the fit at 16 samples and its error on both sets;
-``--samples 4 8 12 16 20 24 28 32`` (and ``--samples 16 --back``) fits every count: the
-SLICE_PARAMS table committed in :mod:`gpgpu_fx.effects.ssao` (the default estimator's);
-``--estimator article`` fits (or evaluates) PARAMS, the article's sum; ``--evaluate``
-prints the current defaults' error only; ``--extra radius_power`` adds that parameter to the fit;
-``--loss bar`` weighs the worst scene's RMSE and (1 - correlation) alike (the bar is per
-scene).
+It reports on the **unseen part**, made of other scenes: the ``validation`` split of the
+random scenes (other geometries, not re-renders), the sphere resting on a plane with rays
+3.3 times its radius (its floor has a closed form), and every other Cycles G-buffer found
+(``../shared/data/blender``'s validation scenes, the other rendered scenes), each beside
+the screen-space ceiling ``benchmarks/ssao_ceiling.py --cycles`` measured for it. The
+shared Blender scene (``shared_gbuffer``) belongs to the fit part and is reported on its
+own. Nothing of the unseen part enters the fit.
+
+    python -m gpgpu_fx.calibrate --evaluate            # the unseen part, current tuning
+    python -m gpgpu_fx.calibrate --write               # fit 16 samples and every count
+    python -m gpgpu_fx.calibrate --samples 16 --maxiter 200
+
+``--write`` stores the result in ``gpgpu_fx/effects/ssao_tuning.json``, the data file the
+effect reads (the loss: :func:`loss`). Output: one JSON line per result (``--evaluate`` also prints a readable table).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import sys
+import time
+from dataclasses import dataclass
 from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 
 from .effects import ssao as fx
 from .quality import correlation, rmse
-from .scenes import gbuffer
+from .scenes import cycles, random_scenes
 
-RAY_LEN = 1.0
-FIT = dict(width=192, height=144, spp=256, seed=7)
-HOLDOUT = dict(width=160, height=120, spp=256, seed=11)
-NAMES = ("intensity", "scale", "bias", "radius_mult", "cutoff", "falloff", "contrast")
-# parameters a fit may add to NAMES (--extra); evaluate() passes any of them through
-EXTRA = ("radius_power",)
-_BOUNDS = dict(radius_power=(0.25, 4.0))
-
-
-@lru_cache(maxsize=4)
-def dataset(width: int = 192, height: int = 144, spp: int = 256, seed: int = 7,
-            ray_len: float = RAY_LEN):
-    """The analytic scenes with their ray-traced AO (cached per process)."""
-    scenes = gbuffer.all_scenes(width, height)
-    return [(sc, gbuffer.trace_ao(sc, ray_len, spp=spp, seed=seed)) for sc in scenes]
+BLUR = 2               # the effect's default blur: the setting users get is what is fitted
+COUNTS = (4, 8, 12, 16, 20, 24, 28, 32)
+# fitted again for each count from the 16-sample fit: how many slabs a side unites changes
+# how dark and how thick they should be
+PER_COUNT = ("intensity", "contrast", "thick_max", "spacing")
+# Cycles scenes of the fit part (every AO distance); the shared Blender scene is one of
+# them (its bar is a figure of the fit, not of unseen data)
+FIT_CYCLES = ("floaters", "rings", "shared_gbuffer")
+SHARED = "shared_gbuffer"
+ANALYTIC = dict(per_kind=3, width=160, height=120, spp=1024)
+_BOUNDS = dict(intensity=(0.3, 3.0), contrast=(-1.0, 1.0), radius_mult=(0.5, 2.0),
+               spacing=(0.0, 1.0), thick_k=(0.25, 16.0), thick_min=(0.005, 1.0),
+               flat_radius=(0.1, 100.0), thick_max=(0.01, 4.0))
 
 
-def holdout():
-    """The held-out set (never fitted): another resolution and ray seed."""
-    return dataset(**HOLDOUT)
+@dataclass
+class Case:
+    """One scene: G-buffer (view space, or world space with depth), ray length, truth and
+    the pixels to compare (``mask``); ``closed`` the closed-form truth where it holds."""
+
+    name: str
+    kind: str          # "analytic" or "cycles"
+    position: np.ndarray
+    normal: np.ndarray
+    depth: np.ndarray | None
+    radius: float
+    truth: np.ndarray
+    mask: np.ndarray
+    closed: np.ndarray | None = None
+    ceiling: float | None = None  # the screen-space ceiling's correlation (Cycles)
 
 
-def evaluate(params: dict, samples: int = 16, data=None, back: bool = False, **kw) -> dict:
-    """RMSE and correlation per scene for SSAO with ``params`` (any of NAMES; missing ones
-    take the calibrated defaults), and over all scenes together."""
-    data = data or dataset()
-    out = {}
-    allp, allt = [], []
-    for sc, truth in data:
-        ao = fx.ssao(sc.position, sc.normal, samples=samples, radius=RAY_LEN,
-                     back_position=sc.back_position if back else None,
-                     **{k: params[k] for k in NAMES + EXTRA + ("estimator",) if k in params}, **kw)
-        m = sc.valid
-        out[sc.name] = dict(rmse=rmse(ao, truth, m), correlation=correlation(ao, truth, m))
-        allp.append(ao[m])
-        allt.append(truth[m])
-    p, t = np.concatenate(allp), np.concatenate(allt)
-    out["all"] = dict(rmse=rmse(p, t), correlation=correlation(p, t))
+def _analytic(c: random_scenes.Case) -> Case:
+    return Case(c.name, "analytic", c.scene.position, c.scene.normal, None, c.ray_len, c.truth,
+                c.mask, c.closed_form)
+
+
+def _cycles(path: Path, ceil: dict) -> Case:
+    g = cycles.load(path)
+    return Case(g.name, "cycles", g.position, g.normal, g.depth, g.ao_distance, g.ao, g.mask,
+                ceiling=ceil.get(g.name, {}).get("correlation"))
+
+
+def _scene_of(name: str) -> str:
+    return name.split("_ao")[0]
+
+
+@lru_cache(maxsize=2)
+def cycles_cases(folders: tuple[str, ...] = (), ceilings: str | None = None
+                 ) -> tuple[list[Case], list[Case], list[Case]]:
+    """(fit, unseen, shared) Cycles cases found in ``folders`` (default: where
+    :func:`gpgpu_fx.scenes.cycles.default_folders` looks), with the ceilings of
+    ``ceilings`` (default: the checkout's ``benchmarks/data/ceilings.json``)."""
+    ceil = cycles.ceilings(ceilings)
+    fit, unseen, shared = [], [], []
+    for p in cycles.find(*(folders or cycles.default_folders())):
+        c = _cycles(p, ceil)
+        scene = _scene_of(c.name)
+        (fit if scene in FIT_CYCLES else unseen).append(c)
+        if scene == SHARED:
+            shared.append(c)
+    return fit, unseen, shared
+
+
+@lru_cache(maxsize=2)
+def analytic_cases(split: str) -> list[Case]:
+    """The random analytic scenes of a split (``validation`` adds the sphere on a plane
+    with rays 3.3 times its radius)."""
+    cs = random_scenes.cases(split, **ANALYTIC)
+    if split == "validation":
+        cs = cs + [random_scenes.sphere_on_plane_case(spp=ANALYTIC["spp"])]
+    return [_analytic(c) for c in cs]
+
+
+def run(case: Case, tun: fx.Tuning, samples: int, blur: int = BLUR, **kw) -> np.ndarray:
+    """SSAO of a case with a tuning (numpy out)."""
+    return np.asarray(fx.ssao_tuned(case.position, case.normal, tun, samples=samples,
+                                    radius=case.radius, depth=case.depth, blur=blur, **kw))
+
+
+def score(cases: list[Case], tun: fx.Tuning, samples: int, blur: int = BLUR, **kw) -> dict:
+    """RMSE and correlation per case, pooled over the analytic ones, and the closed-form
+    error where a case has one; Cycles cases also get their ceiling and gap."""
+    out, pa, pt = {}, [], []
+    for c in cases:
+        ao = run(c, tun, samples, blur, **kw)
+        m = c.mask
+        row = dict(rmse=rmse(ao, c.truth, m), correlation=correlation(ao, c.truth, m))
+        if c.closed is not None:
+            cm = np.isfinite(c.closed)
+            row.update(closed_rmse=rmse(ao, c.closed, cm), closed_correlation=correlation(ao, c.closed, cm))
+        if c.ceiling is not None:
+            row.update(ceiling=c.ceiling, gap=c.ceiling - row["correlation"])
+        out[c.name] = row
+        if c.kind == "analytic":
+            pa.append(ao[m])
+            pt.append(c.truth[m])
+    if pa:
+        a, t = np.concatenate(pa), np.concatenate(pt)
+        out["analytic pooled"] = dict(rmse=rmse(a, t), correlation=correlation(a, t))
+    gaps = [v["gap"] for v in out.values() if "gap" in v]
+    if gaps:
+        out["cycles gaps"] = dict(max=max(gaps), median=float(np.median(gaps)))
     return out
 
 
-def _loss(e: dict, kind: str = "pooled") -> float:
-    """"pooled": pooled squared error + half the worst scene's + a small term in the worst
-    scene's (1 - correlation). "bar": the bar is per scene (RMSE <= 0.05, correlation
-    >= 0.95), so the worst scene's RMSE and (1 - correlation) weigh alike, on their
-    bars' scales, plus the pooled error."""
-    per = [v for k, v in e.items() if k != "all"]
-    worst_r = max(v["rmse"] for v in per)
-    worst_c = max(1 - v["correlation"] for v in per)
-    if kind == "bar":
-        return e["all"]["rmse"] ** 2 + worst_r ** 2 + worst_c ** 2
-    return e["all"]["rmse"] ** 2 + 0.5 * worst_r ** 2 + 0.02 * worst_c ** 2
+def loss(e: dict, cases: list[Case]) -> float:
+    """The fit's objective: each term on the scale of its bar (issue 14: pooled analytic
+    RMSE 0.05; a Cycles scene's correlation within 0.05 of what screen space allows), so
+    neither part outweighs the other by its pixel count: (pooled analytic RMSE / 0.05)^2,
+    half of (worst analytic scene's RMSE / 0.1)^2, and the mean over the Cycles scenes of
+    ((1 - correlation) / 0.05)^2."""
+    an = [e[c.name]["rmse"] for c in cases if c.kind == "analytic"]
+    cy = [e[c.name]["correlation"] for c in cases if c.kind == "cycles"]
+    val = 0.0
+    if an:
+        val += (e["analytic pooled"]["rmse"] / 0.05) ** 2 + 0.5 * (max(an) / 0.1) ** 2
+    if cy:
+        val += float(np.mean([((1 - c) / 0.05) ** 2 for c in cy]))
+    return val
 
 
-_START = dict(radius_power=1.0)
+def fit_part(folders: tuple[str, ...] = (), ceilings: str | None = None) -> list[Case]:
+    """The cases the calibration fits on."""
+    return analytic_cases("fit") + cycles_cases(folders, ceilings)[0]
 
 
-def fit(samples: int = 16, data=None, start: dict | None = None, maxiter: int = 400,
-        back: bool = False, extra: tuple[str, ...] = (), loss_kind: str = "pooled",
-        fixed: dict | None = None, estimator: str = fx.DEFAULT_ESTIMATOR) -> dict:
-    """Nelder-Mead fit of NAMES (plus ``extra`` of EXTRA) for one sample count (``back``:
-    with the back-face buffer), started from ``start`` (default: the current calibrated
-    set); ``fixed``: parameters held at a value. ``estimator``: "slice" (the default)
-    fits SLICE_PARAMS, "article" PARAMS."""
+def unseen_part(folders: tuple[str, ...] = (), ceilings: str | None = None) -> list[Case]:
+    """The cases it reports on (the shared scene apart)."""
+    return analytic_cases("validation") + cycles_cases(folders, ceilings)[1]
+
+
+def fit(samples: int, names: tuple[str, ...], start: fx.Tuning, cases: list[Case],
+        maxiter: int = 300) -> tuple[fx.Tuning, dict, int]:
+    """Nelder-Mead fit of the ``names`` fields of ``start`` for one sample count."""
     from scipy.optimize import minimize
 
-    data = data or dataset()
-    fixed = dict(fixed or {}, estimator=estimator)
-    names = tuple(k for k in NAMES + tuple(extra) if k not in fixed)
-    s0 = dict(fx.calibrated(samples, back, estimator), **(start or {}))
-    x0 = np.array([s0.get(k, _START.get(k, 0.0)) for k in names], float)
-    if "falloff" in names:
-        x0[names.index("falloff")] = min(x0[names.index("falloff")], 0.9)  # inside the box
+    x0 = np.array([getattr(start, k) for k in names], float)
 
-    def loss(v):
-        p = dict(zip(names, (float(a) for a in v)), **fixed)
-        if (p["intensity"] <= 0 or p["scale"] < 0 or p["radius_mult"] <= 0.05 or not 0 <= p["bias"] < 0.9
-                or p["cutoff"] < 0.3 or not 0 <= p["falloff"] <= 1 or not -1 <= p["contrast"] <= 1):
+    def f(v):
+        kw = dict(zip(names, (float(a) for a in v)))
+        if any(not lo <= kw[k] <= hi for k, (lo, hi) in _BOUNDS.items() if k in kw):
             return 10.0
-        if any(not lo <= p[k] <= hi for k, (lo, hi) in _BOUNDS.items() if k in p):
+        if kw.get("thick_min", start.thick_min) > kw.get("thick_max", start.thick_max):
             return 10.0
-        return _loss(evaluate(p, samples, data, back), loss_kind)
+        return loss(score(cases, start.replace(**kw), samples), cases)
 
-    res = minimize(loss, x0, method="Nelder-Mead",
-                   options=dict(maxiter=maxiter, xatol=1e-3, fatol=1e-7))
-    params = dict({k: round(float(v), 4) for k, v in zip(names, res.x)}, **fixed)
-    params.pop("estimator", None)
-    ev = dict(params, estimator=estimator)
-    return dict(params=params, fit=evaluate(ev, samples, data, back),
-                holdout=evaluate(ev, samples, holdout(), back),
-                evaluations=int(res.nfev))
+    res = minimize(f, x0, method="Nelder-Mead",
+                   options=dict(maxiter=maxiter, xatol=2e-3, fatol=1e-7, initial_simplex=_simplex(x0)))
+    tun = start.replace(**{k: round(float(v), 4) for k, v in zip(names, res.x)})
+    return tun, score(cases, tun, samples), int(res.nfev)
+
+
+def _simplex(x0: np.ndarray) -> np.ndarray:
+    """A starting simplex of 15% steps (5% of the range for values near 0)."""
+    pts = [x0]
+    for i in range(len(x0)):
+        p = x0.copy()
+        p[i] = p[i] * 1.15 if abs(p[i]) > 0.05 else p[i] + 0.05
+        pts.append(p)
+    return np.array(pts)
 
 
 def _short(e: dict) -> dict:
-    return {k: (round(v["rmse"], 4), round(v["correlation"], 4)) for k, v in e.items()}
+    return {k: {m: round(float(x), 4) for m, x in v.items()} for k, v in e.items()}
+
+
+def write_table(results: dict[tuple[int, bool], fx.Tuning], about: dict) -> Path:
+    """Write the data file the effect reads (``ssao_tuning.json`` beside it)."""
+    path = Path(fx.__file__).with_name(fx.TUNING_FILE)
+    data = dict(about=about, front={}, back={})
+    for (s, back), tun in sorted(results.items()):
+        data["back" if back else "front"][str(s)] = {k: getattr(tun, k) for k in fx.Tuning.FITTED}
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(data, indent=1) + "\n")
+    tmp.replace(path)
+    fx.tuning_table.cache_clear()
+    return path
+
+
+def _print_table(title: str, e: dict) -> None:
+    print(title)
+    for k, v in e.items():
+        cells = "  ".join(f"{m} {x:.3f}" for m, x in v.items())
+        print(f"  {k:28s} {cells}")
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description="Fit SSAO's parameters to ray-traced AO on the "
-                                 "analytic scenes and print the fit with its error on the fitted "
-                                 "and the held-out set.",
-                                 epilog="example: python -m gpgpu_fx.calibrate --samples 24")
-    ap.add_argument("--samples", type=int, nargs="*", default=[16],
-                    help="sample counts to fit (default 16)")
-    ap.add_argument("--back", action="store_true", help="fit the back-face variant")
-    ap.add_argument("--maxiter", type=int, default=400, help="Nelder-Mead iterations (400)")
-    ap.add_argument("--extra", nargs="*", default=[], choices=EXTRA,
-                    help="also fit these parameters (default: none)")
-    ap.add_argument("--loss", choices=("pooled", "bar"), default="pooled",
-                    help="objective (see _loss; default pooled)")
-    ap.add_argument("--estimator", choices=("article", "slice"), default=fx.DEFAULT_ESTIMATOR,
-                    help="occlusion estimator to fit (SLICE_PARAMS / PARAMS; default "
-                         f"{fx.DEFAULT_ESTIMATOR})")
-    ap.add_argument("--evaluate", action="store_true",
-                    help="only print the current defaults' error (no fit)")
+    ap = argparse.ArgumentParser(description="Fit SSAO's internals on the fit part (random analytic "
+                                 "scenes, some Cycles scenes) and report the unseen part.",
+                                 epilog="example: python -m gpgpu_fx.calibrate --evaluate")
+    ap.add_argument("--evaluate", action="store_true", help="only report the current tuning on the "
+                    "unseen part, per scene and pooled (no fit)")
+    ap.add_argument("--samples", type=int, nargs="*", default=None,
+                    help="sample counts (default: 16 for --evaluate, every count for a fit)")
+    ap.add_argument("--maxiter", type=int, default=300, help="Nelder-Mead iterations at 16 samples (300)")
+    ap.add_argument("--write", action="store_true", help="write the fitted tuning to the data file")
+    ap.add_argument("--cycles", nargs="*", default=[], metavar="DIR",
+                    help="folders with Cycles G-buffers (default: ../shared/data/blender, "
+                         "benchmarks/data/cycles, $GPGPU_FX_CYCLES_DIR)")
+    ap.add_argument("--ceilings", default=None, metavar="JSON",
+                    help="the ceiling benchmark's results (default: benchmarks/data/ceilings.json)")
+    ap.add_argument("--blur", type=int, default=BLUR, help=f"blur of the evaluated call ({BLUR})")
     a = ap.parse_args(argv)
-    est = dict(estimator=a.estimator)
-    for s in a.samples:
-        cur = dict(fit=_short(evaluate(est, s, back=a.back)),
-                   holdout=_short(evaluate(est, s, holdout(), a.back)))
-        if a.evaluate:
-            print(json.dumps(dict(samples=s, back=a.back, estimator=a.estimator, current=cur)))
+    folders = tuple(a.cycles)
+    if a.evaluate:
+        cases = unseen_part(folders, a.ceilings)
+        shared = cycles_cases(folders, a.ceilings)[2]
+        for s in a.samples or [16]:
+            tun = fx.tuning(s)
+            e = score(cases + shared, tun, s, a.blur)
+            _print_table(f"unseen part, {s} samples, blur {a.blur}, tuning as shipped", e)
+            print(json.dumps(dict(samples=s, blur=a.blur, unseen=_short(e))), flush=True)
+        return 0
+    cases = fit_part(folders, a.ceilings)
+    if not any(c.kind == "cycles" for c in cases):
+        print("calibrate: no Cycles scene of the fit part found (FIT_CYCLES); fitting the "
+              "analytic part only", file=sys.stderr)
+    counts = a.samples or list(COUNTS)
+    results: dict[tuple[int, bool], fx.Tuning] = {}
+    t0 = time.time()
+    base, e16, n = fit(16, fx.Tuning.FITTED, fx.tuning(16), cases, a.maxiter)
+    results[(16, False)] = base
+    print(json.dumps(dict(samples=16, tuning={k: getattr(base, k) for k in fx.Tuning.FITTED},
+                          fit=_short(e16), evaluations=n, seconds=round(time.time() - t0))), flush=True)
+    for s in counts:
+        if s == 16:
             continue
-        res = fit(s, maxiter=a.maxiter, back=a.back, extra=tuple(a.extra), loss_kind=a.loss,
-                  estimator=a.estimator)
-        print(json.dumps(dict(samples=s, back=a.back, estimator=a.estimator, current=cur,
-                              params=res["params"],
-                              fit=_short(res["fit"]), holdout=_short(res["holdout"]),
-                              evaluations=res["evaluations"])), flush=True)
+        tun, e, n = fit(s, PER_COUNT, base, cases, max(60, a.maxiter // 3))
+        results[(s, False)] = tun
+        print(json.dumps(dict(samples=s, tuning={k: getattr(tun, k) for k in fx.Tuning.FITTED},
+                              fit=_short(e), evaluations=n)), flush=True)
+    # with the back-face buffer the thickness is exact instead of estimated; the other
+    # internals are those of 16 samples
+    results[(16, True)] = base
+    if a.write:
+        about = dict(fitted_on=dict(analytic=f"random_scenes fit split {ANALYTIC}",
+                                    cycles=sorted(c.name for c in cases if c.kind == "cycles")),
+                     blur=BLUR, command="python -m gpgpu_fx.calibrate --write",
+                     loss="(pooled analytic RMSE / 0.05)^2 + 0.5 (worst analytic RMSE / 0.1)^2 + "
+                          "mean over Cycles scenes ((1 - correlation) / 0.05)^2")
+        print(f"calibrate: wrote {write_table(results, about)}", file=sys.stderr)
     return 0
 
 

@@ -1,4 +1,4 @@
-"""`gpgpu-fx ssao`: ambient occlusion from a G-buffer EXR (Mendez's SSAO)."""
+"""`gpgpu-fx ssao`: ambient occlusion from a G-buffer EXR."""
 
 from __future__ import annotations
 
@@ -17,21 +17,20 @@ EPILOG = """examples:
   gpgpu-fx ssao beachball.exr -o ao.exr --fov 40             # depth only: P, N derived
   gpgpu-fx ssao shared_gbuffer.exr -o lit.exr --composite     # colour x AO
   gpgpu-fx ssao shared_gbuffer.exr -o copy.exr --add-channel  # AO added to a copy
-  gpgpu-fx ssao shared_gbuffer.exr -o ao.exr --estimator article  # Mendez's sum, faster
 
 Channels are detected (Blender ViewLayer.Position/Normal/Depth, P/N/Z, position/normal/
 depth); flags override. With a depth channel, P/N are taken as world-space (the
 occlusion term only needs distances and angles); without one, as view-space (camera
-looking down +z, y down). AO out: 1 = open, 0 = fully occluded, as Cycles', Arnold's and
+looking down +z, y down; D3D, Unity, OpenGL and Blender axes are recognised). AO out: 1 = open, 0 = fully occluded, as Cycles', Arnold's and
 RenderMan's AO passes (the first release wrote occlusion, 0 = open)."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("ssao", help="screen-space ambient occlusion of a G-buffer EXR",
-                       description="Ambient occlusion from position/normal (or depth) channels, "
-                       "with the sample pattern of Mendez, 'A Simple and Practical Approach to "
-                       "SSAO', read as GTAO horizon slices (Jimenez et al. 2016) or summed as the "
-                       "article does; calibrated against ray-traced AO with ray length --radius.",
+                       description="Ambient occlusion from position/normal (or depth) channels: "
+                       "GTAO-style horizon slices (Jimenez et al. 2016) whose samples are occluders "
+                       "of estimated thickness, united in a visibility bitmask; calibrated against "
+                       "ray-traced AO with ray length --radius.",
                        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("input", metavar="GBUFFER", help="G-buffer image (multi-part EXR is fine)")
     add_output(p, help="output image: AO as one channel, the composite with --composite, or "
@@ -47,12 +46,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--fov", type=float, default=None, metavar="DEG",
                    help="vertical field of view in degrees (default: derived from the buffer; "
                    "needed for depth-only files, where it defaults to 45)")
-    p.add_argument("--blur", type=int, default=0, metavar="PX",
-                   help="depth-aware bilateral blur radius in pixels (default 0 = none)")
+    p.add_argument("--blur", type=int, default=2, metavar="PX",
+                   help="depth-aware bilateral blur radius in pixels (default 2; 0 = none)")
     p.add_argument("--half-res", action="store_true", help="compute at half resolution, upsample")
-    p.add_argument("--estimator", choices=["slice", "article"], default="slice",
-                   help="slice: the article's samples integrated as GTAO horizon slices (default, "
-                   "closer to ray-traced AO); article: Mendez's per-sample sum, ~0.7x the time")
     p.add_argument("--quality", choices=["auto"], default=None,
                    help="auto: cheapest setting within --error-budget (overrides samples/blur/half-res)")
     p.add_argument("--error-budget", type=float, default=0.03, help="RMSE budget of --quality auto (0.03)")
@@ -97,8 +93,7 @@ def run(args: argparse.Namespace) -> int:
         if depth.ndim == 3:
             depth = depth[..., 0]
     kw = dict(samples=args.samples, radius=args.radius, blur=args.blur, half_res=args.half_res,
-              seed=args.seed, quality=args.quality, error_budget=args.error_budget,
-              estimator=args.estimator)
+              seed=args.seed, quality=args.quality, error_budget=args.error_budget)
     if pos_ch is None:  # depth only: view-space positions and normals from it
         pos = gpgpu_fx.position_from_depth(depth, fov_y=args.fov or 45.0)
         nrm = gpgpu_fx.normals_from_position(pos)

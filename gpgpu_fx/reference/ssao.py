@@ -1,230 +1,287 @@
-"""numpy reference for :func:`gpgpu_fx.ssao`: the same algorithm (Mendez's SSAO, sample
-pattern, back faces, LOD, bilateral blur, half-resolution upsampling), written plainly
-as array code, float32 like the kernel. Slow; used by the tests and the benchmark."""
+"""numpy reference for :func:`gpgpu_fx.ssao`: the same algorithm written plainly as array
+code, in float32 where the kernel is, with exact library functions where the kernel uses
+polynomials (angles, the slice direction). Plain numpy: its own camera fit, no OpenCL, no
+import of the effect. Slow; used by the tests and the benchmark.
+
+The fitted internals (:class:`gpgpu_fx.effects.ssao.Tuning`) come in as ``params``, a dict
+of the same field names, so the reference checks the algorithm, not the calibration.
+"""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from ..effects.ssao import (DEPTH_SIGMA, FAR_DEFAULT, Camera, _background, _iterations,
-                            base_directions, random_texture)
-from ..effects import ssao as _fx
+from .._ssao_shared import DEPTH_SIGMA, FAR_DEFAULT, LANES, MAX_LEVELS, MIP_Q, SECTORS, SOLID
 
 f32 = np.float32
+PARAMS = dict(intensity=1.0, scale=0.0, bias=0.0, contrast=0.0, radius_mult=1.0, spacing=0.0,
+              thick_k=2.0, thick_min=0.05, flat_radius=4.0, thick_max=0.5, max_radius=0.5,
+              far=FAR_DEFAULT,
+              mips=True)
 
 
-def camera(position, depth, far: float, fov_y, full_max: bool) -> np.ndarray:
-    """The camera record ssao() uses: the device fit (fx.fit_camera_device; checked
-    against the host's double-precision fx.fit_camera in the tests), so the reference
-    checks the occlusion itself on the same camera."""
-    from ..image import DeviceImage
-
-    up = lambda a: DeviceImage.from_numpy(np.ascontiguousarray(a, np.float32), zero_copy=False)  # noqa: E731
-    dz = None if depth is None else up(depth)
-    img = up(position)
-    rec = _fx.fit_camera_device(img.device, img, dz, far, fov_y, full_max).to_numpy()[0]
-    _fx.check_camera(rec, depth is not None)
-    return rec
+def _bg(z, far):
+    with np.errstate(invalid="ignore"):
+        return ~((z > 0) & (z <= far))
 
 
-def prepare(position, depth, far: float, cam: Camera, step: int = 1) -> np.ndarray:
-    """View depth (0 = background), as ssao_prep computes it."""
+# -- camera ------------------------------------------------------------------------------
+def camera(position, depth, far: float = FAR_DEFAULT, fov_y: float | None = None) -> dict:
+    """The camera: ``fx, fy, cx, cy`` and ``rot, trans`` (input space to the canonical view
+    space, x right, y down, +z forward), fitted in double precision.
+
+    View space (no depth): the majority sign of z, then least-squares lines of the column
+    against X/|Z| and the row against Y/|Z|, whose slopes' signs are the x and y flips.
+    World space: the focal length from pixel pairs (``|dP|^2 - dz^2 = |d(z u), d(z v)|^2 /
+    f^2``) and the orthogonal Procrustes fit (Kabsch) to the view points of the depth,
+    reflected for a left-handed world when that fits clearly better.
+    """
+    p = np.asarray(position, np.float64)[..., :3]
+    h, w = p.shape[:2]
+    yy, xx = np.mgrid[0:h, 0:w]
+    if depth is None:
+        with np.errstate(invalid="ignore"):
+            fin = np.isfinite(p).all(-1) & ~_bg(np.abs(p[..., 2]), far)
+        neg = fin & (p[..., 2] < 0)
+        sz = -1.0 if neg.sum() > (fin & ~neg).sum() else 1.0
+        v = fin & ((p[..., 2] < 0) == (sz < 0))
+        if v.sum() < 8:
+            raise ValueError("too few foreground pixels")
+        zz = sz * p[..., 2][v]
+        fit = []
+        for axis, coord in ((0, xx), (1, yy)):
+            t = p[..., axis][v] / zz
+            c = coord[v] + 0.5
+            k = float(np.cov(t, c, bias=True)[0, 1] / np.var(t))
+            fit.append((abs(k), float(c.mean() - k * t.mean()), math.copysign(1.0, k)))
+        (fx, cx, sx), (fy, cy, sy) = fit
+        if fov_y is not None:
+            fx = fy = (h / 2) / math.tan(math.radians(fov_y) / 2)
+            cx, cy = w / 2, h / 2
+        return dict(fx=fx, fy=fy, cx=cx, cy=cy, rot=np.diag([sx, sy, sz]), trans=np.zeros(3))
+    d = np.asarray(depth, np.float64)
+    v = ~_bg(d, far) & np.isfinite(p).all(-1)
+    ys, xs = np.nonzero(v)
+    if fov_y is not None:
+        f = (h / 2) / math.tan(math.radians(fov_y) / 2)
+    else:
+        rng = np.random.default_rng(0)
+        a, b = rng.integers(0, ys.size, 8000), rng.integers(0, ys.size, 8000)
+        P, z = p[ys, xs], d[ys, xs]
+        su, sv = z * (xs + 0.5 - w / 2), z * (ys + 0.5 - h / 2)
+        num = ((P[a] - P[b]) ** 2).sum(1) - (z[a] - z[b]) ** 2
+        den = (su[a] - su[b]) ** 2 + (sv[a] - sv[b]) ** 2
+        f = 1.0 / math.sqrt((num * den).sum() / (den * den).sum())
+    z = d[ys, xs]
+    V = np.stack([z * (xs + 0.5 - w / 2) / f, z * (ys + 0.5 - h / 2) / f, z], -1)
+    P = p[ys, xs]
+    cs, cd = P.mean(0), V.mean(0)
+    best = None
+    for refl in (1.0, -1.0):
+        D = np.diag([1.0, 1.0, refl])
+        U, _, Vt = np.linalg.svd(((P - cs) @ D).T @ (V - cd))
+        rot = Vt.T @ np.diag([1.0, 1.0, np.sign(np.linalg.det(Vt.T @ U.T)) or 1.0]) @ U.T @ D
+        res = float((((P - cs) @ rot.T - (V - cd)) ** 2).sum())
+        if best is None or res < best[0] * (1 - 1e-6) - 1e-12:
+            best = (res, rot)
+    rot = best[1]
+    return dict(fx=f, fy=f, cx=w / 2, cy=h / 2, rot=rot, trans=cd - rot @ cs)
+
+
+def _half(cam: dict) -> dict:
+    """The half-resolution level's camera (low-res pixel i on full-res pixel 2i)."""
+    return dict(cam, fx=cam["fx"] / 2, fy=cam["fy"] / 2, cx=cam["cx"] / 2 + 0.25, cy=cam["cy"] / 2 + 0.25)
+
+
+# -- G-buffer levels ---------------------------------------------------------------------
+def view_depth(position, depth, cam: dict, far: float, step: int = 1) -> np.ndarray:
+    """View depth of every ``step``-th pixel (0 = background), as ssao_prep."""
     if depth is not None:
         z = np.asarray(depth, np.float32)[::step, ::step]
-        return np.where(_background(z, far), f32(0), z).astype(np.float32)
+        return np.where(_bg(z, far), f32(0), z).astype(np.float32)
     p = np.asarray(position, np.float32)[::step, ::step, :3]
-    rot, tr = cam.rot.astype(np.float32), cam.trans.astype(np.float32)
-    z = (p[..., 0] * rot[2, 0] + p[..., 1] * rot[2, 1] + p[..., 2] * rot[2, 2] + tr[2]).astype(np.float32)
+    r = cam["rot"].astype(np.float32)
+    z = p[..., 0] * r[2, 0] + p[..., 1] * r[2, 1] + p[..., 2] * r[2, 2] + f32(cam["trans"][2])
     with np.errstate(invalid="ignore"):
-        bg = _background(z, far) | ~np.isfinite(p[..., :2]).all(-1)
+        bg = _bg(z, far) | ~np.isfinite(p[..., :2]).all(-1)
     return np.where(bg, f32(0), z).astype(np.float32)
 
 
-def normals(normal, cam: Camera, step: int = 1) -> tuple[np.ndarray, np.ndarray]:
-    """Unit view-space normals and where they are usable (as ssao_main reads them)."""
-    n = np.asarray(normal, np.float32)[::step, ::step, :3].astype(np.float64) @ cam.rot.T
+def view_normals(normal, cam: dict, step: int = 1) -> np.ndarray:
+    """Unit view-space normals of every ``step``-th pixel (zero where unusable)."""
+    n = np.asarray(normal, np.float32)[::step, ::step, :3].astype(np.float64) @ cam["rot"].T
     nn = (n * n).sum(-1)
     with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
         ok = (nn > 1e-12) & (nn < 1e30)
-        n = np.where(ok[..., None], n / np.sqrt(nn)[..., None], 0.0)
-    return n.astype(np.float32), ok
+        return np.where(ok[..., None], n / np.sqrt(nn)[..., None], 0.0).astype(np.float32)
 
 
-def occlusion(z, n, back_z, cam: Camera, radius: float, samples: int, intensity: float,
-              scale: float, bias: float, seed: int, max_px: float, lod: bool = False,
-              far: float = 1.0, range2: float = 3e38, own_ok=None,
-              window: tuple[float, float] = (1.0, 0.0), tangent: bool = False,
-              contrast: float = 0.0, radius_power: float = 1.0, slice_: bool = False,
-              mips: bool = True) -> np.ndarray:
-    """The article's occlusion term summed over its sample pattern (see ssao.cl), out as
-    AO (1 = open); ``own_ok``: pixels with a usable normal (others get 1 but still
-    occlude); ``mips``: samples read the decimated depth level of the pixel's outermost
-    offset."""
+def curvature_thickness(z, n, cam: dict, k: float, tmin: float, tflat: float, tmax: float) -> np.ndarray:
+    """``k`` / the largest normal change per unit length towards a neighbour on the same
+    surface (within 14 degrees of the tangent plane), at least ``tmin``; ``tmax`` where
+    that is ``tflat`` or more (a flat surface)."""
     h, w = z.shape
     ys, xs = np.mgrid[0:h, 0:w]
-    iters = samples // 4
-    top = _iterations(iters, lod)
+    P = np.stack([z * (xs + 0.5 - cam["cx"]) / cam["fx"], z * (ys + 0.5 - cam["cy"]) / cam["fy"], z], -1)
+    k2 = np.zeros((h, w))
+    have_n = (n != 0).any(-1)
+    for dy, dx in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+        qy, qx = ys + dy, xs + dx
+        inside = (qy >= 0) & (qy < h) & (qx >= 0) & (qx < w)
+        qy, qx = np.clip(qy, 0, h - 1), np.clip(qx, 0, w - 1)
+        dP = P[qy, qx] - P
+        l2 = (dP * dP).sum(-1)
+        c2 = ((n[qy, qx] - n) ** 2).sum(-1) / np.maximum(l2, 1e-30)
+        pn = (dP * n).sum(-1)
+        ok = inside & (z > 0) & have_n & (z[qy, qx] > 0) & have_n[qy, qx] & (l2 > 0) & (pn * pn < 0.0625 * l2)
+        k2 = np.where(ok & (c2 > k2), c2, k2)
     with np.errstate(divide="ignore"):
-        zinv = np.where(z > 0, f32(1) / z, f32(0)).astype(np.float32)
-    radx = np.minimum(f32(radius) * f32(cam.fx) * zinv, f32(max_px))
-    rady = np.minimum(f32(radius) * f32(cam.fy) * zinv, f32(max_px))
-    ifx, ify = f32(1) / f32(cam.fx), f32(1) / f32(cam.fy)
-    p = np.stack([z * (((xs + f32(0.5)) - f32(cam.cx)) * ifx), z * (((ys + f32(0.5)) - f32(cam.cy)) * ify), z], -1)
-    rnd = random_texture(seed)[ys & 63, xs & 63]
-    dirs, turn = base_directions(top)
-    radii = _fx.sample_radii(radius_power)
-    rc, rs = f32(np.cos(turn)), f32(np.sin(turn))
-    fa, fb = f32(window[0]), f32(window[1])
-    sc = f32(scale) / f32(radius)
-    it = np.full((h, w), top)
-    if lod:
-        tz = np.clip(z / f32(far), 0, 1)
-        it = np.clip(((f32(1.5) - tz) * f32(iters)).astype(np.int32), 1, top)
-
-    def sample_point(zb, ox, oy):
-        """SAMPLE_POINT in ssao.cl: the level's grid point nearest the sample (level 0:
-        the nearest pixel), whether it is on screen, its depth and q - p."""
-        gx = np.floor((xs.astype(np.float32) + ox) * linv + f32(0.5))
-        gy = np.floor((ys.astype(np.float32) + oy) * linv + f32(0.5))
-        qx, qy = gx.astype(np.int64), gy.astype(np.int64)
-        qz = np.zeros((h, w), np.float32)
-        inside = np.zeros((h, w), bool)
-        for lv in range(nlev + 1):
-            zl = zb[::2 ** lv, ::2 ** lv]
-            lh, lw = zl.shape
-            at = lev == lv
-            inside |= at & (qx >= 0) & (qx < lw) & (qy >= 0) & (qy < lh)
-            qz = np.where(at, zl[np.clip(qy, 0, lh - 1), np.clip(qx, 0, lw - 1)], qz)
-        fqx, fqy = gx * lstep, gy * lstep
-        dz = qz - z
-        d0 = dz * ((fqx + f32(0.5) - f32(cam.cx)) * ifx) + z * ((fqx - xs.astype(np.float32)) * ifx)
-        d1 = dz * ((fqy + f32(0.5) - f32(cam.cy)) * ify) + z * ((fqy - ys.astype(np.float32)) * ify)
-        return inside, qz, d0, d1, dz
-
-    def term(zb, ox, oy):
-        inside, qz, d0, d1, d2 = sample_point(zb, ox, oy)
-        l2 = d0 * d0 + d1 * d1 + d2 * d2
-        ln = np.sqrt(l2)
-        num = n[..., 0] * d0 + n[..., 1] * d1 + n[..., 2] * d2 - f32(bias) * ln
-        win = np.minimum(np.maximum(fa - l2 * fb, f32(0)), f32(1))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = num * win / (ln + l2 * sc)
-        return np.where(inside & (qz > 0) & (num > 0) & (l2 < f32(range2)), t, f32(0)).astype(np.float32)
-
-    if slice_:  # the view vector, towards the eye, and n.V (SLICE)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            pli = f32(1) / np.sqrt(p[..., 0] * p[..., 0] + p[..., 1] * p[..., 1] + p[..., 2] * p[..., 2])
-        V = (-p * pli[..., None]).astype(np.float32)
-        nv = np.maximum(n[..., 0] * V[..., 0] + n[..., 1] * V[..., 1] + n[..., 2] * V[..., 2], f32(0))
-
-    def slice_cos(zb, ox, oy, a, na, irq2, low, e0, e1, ev, on):
-        inside, qz, d0, d1, dz = sample_point(zb, ox, oy)
-        l2 = d0 * d0 + d1 * d1 + dz * dz
-        da = d0 * a[0] + d1 * a[1] + dz * a[2]
-        dn = d0 * n[..., 0] + d1 * n[..., 1] + dz * n[..., 2]
-        k = da * irq2
-        m2 = l2 - k * (da - f32(2) * dn * na)
-        dv = d0 * V[..., 0] + d1 * V[..., 1] + dz * V[..., 2] + nv * na * k
-        with np.errstate(divide="ignore", invalid="ignore"):
-            sm = np.sqrt(m2)
-        side = d0 * e0 + d1 * e1 - ev * (dv - nv * na * k) + k * na * on
-        win = np.minimum(np.maximum(fa - l2 * fb, f32(0)), f32(1))
-        ok = inside & (qz > 0) & (m2 > f32(0.25) * l2) & (side > 0) & (l2 < f32(range2)) \
-            & (dn > f32(bias) * sm)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            lift = (dv - low * sm) * win / (sm + m2 * sc)
-        return np.where(ok, low + lift, low).astype(np.float32)
-
-    def side(ox, oy, ks, kbs):
-        """One side of a slice (SIDE_ARC in ssao.cl, each side on its own): its arc and
-        its open arc."""
-        v0, v1, v2 = V[..., 0], V[..., 1], V[..., 2]
-        e0, e1 = ox * ifx, oy * ify
-        ev = e0 * v0 + e1 * v1
-        aa = e0 * e0 + e1 * e1 - ev * ev
-        a = (e1 * v2, -e0 * v2, e0 * v1 - e1 * v0)
-        na = n[..., 0] * a[0] + n[..., 1] * a[1] + n[..., 2] * a[2]
-        on = e0 * n[..., 0] + e1 * n[..., 1] - ev * nv
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ra, rq = np.sqrt(aa), f32(1) / np.sqrt(np.maximum(aa - na * na, f32(1e-30)))
-            sn = np.minimum(np.maximum(on * rq, f32(-1)), f32(1))
-            ls = on / ra
-        irq2 = rq * rq
-
-        def horizon(zb, kk):  # the horizon cosine of the sample at radius kk
-            return slice_cos(zb, ox * kk, oy * kk, a, na, irq2, -sn, e0, e1, ev, on)
-
-        hc = np.maximum(horizon(z, ks[0]), horizon(z, ks[1]))
-        if back_z is not None:
-            hc = np.maximum(hc, np.maximum(horizon(back_z, kbs[0]), horizon(back_z, kbs[1])))
-        hc = np.minimum(np.maximum(hc, -sn), f32(1))
-        arc = f32(0.5) * (nv * (f32(1) - hc * hc) + ls * s_arcf(hc))
-        opn = f32(0.5) * (nv * (f32(1) - sn * sn) + ls * s_arcf(-sn))
-        return arc.astype(np.float32), opn.astype(np.float32)
-
-    op = np.zeros((h, w), np.float32)
-    # the pattern's unit directions to pixel offsets (see ssao_main)
-    m00, m01, m10, m11 = radx, np.zeros_like(radx), np.zeros_like(radx), rady
-    if tangent:
-        n0, n1, n2 = n[..., 0], n[..., 1], n[..., 2]
-        sg = np.where(n2 >= 0, f32(1), f32(-1))
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ta = f32(-1) / (sg + n2)
-        tb = n0 * n1 * ta
-        t1x, t1y, t1z = f32(1) + sg * n0 * n0 * ta, sg * tb, -sg * n0
-        t2x, t2y, t2z = tb, sg + n1 * n1 * ta, -n1
-        u, v = p[..., 0] * zinv, p[..., 1] * zinv
-        m00, m01 = radx * (t1x - t1z * u), radx * (t2x - t2z * u)
-        m10, m11 = rady * (t1y - t1z * v), rady * (t2y - t2z * v)
-    # the depth level of each pixel, from its outermost sample offset (see ssao.cl)
-    rmax = np.maximum(np.abs(m00) + np.abs(m01), np.abs(m10) + np.abs(m11)) if tangent else \
-        np.maximum(radx, rady)
-    outer = radii[7] if back_z is not None else radii[3]
-    nlev = len(_fx.depth_levels(w, h, _fx.mip_reach(max_px, radius_power, back_z is not None))) - 1 \
-        if mips else 0
-    e = ((np.asarray(f32(outer) * rmax, np.float32).view(np.int32) >> 23) & 0xFF) - 127 - _fx.MIP_Q
-    lev = np.clip(e, 0, nlev)
-    lstep = (2.0 ** lev).astype(np.float32)
-    linv = (f32(1) / lstep).astype(np.float32)
-    ao = np.zeros((h, w), np.float32)
-    for j in range(top):
-        bx, by = dirs[j]
-        dd = f32(2) * (bx * rnd[..., 0] + by * rnd[..., 1])
-        ax, ay = bx - dd * rnd[..., 0], by - dd * rnd[..., 1]
-        ex, ey = ax * rc - ay * rs, ax * rs + ay * rc
-        ax, ay, ex, ey = m00 * ax + m01 * ay, m10 * ax + m11 * ay, m00 * ex + m01 * ey, m10 * ex + m11 * ey
-        k = radii
-        if slice_:  # two sides of slices (SLICE_SIDES in ssao.cl)
-            (s1, o1), (s2, o2) = side(ax, ay, (k[0], k[2]), (k[4], k[6])), side(ex, ey, (k[1], k[3]), (k[5], k[7]))
-            ao += np.where(it > j, s1 + s2, f32(0))
-            op += np.where(it > j, o1 + o2, f32(0))
-            continue
-        s = term(z, ax * k[0], ay * k[0]) + term(z, ex * k[1], ey * k[1])
-        s = s + term(z, ax * k[2], ay * k[2]) + term(z, ex * k[3], ey * k[3])
-        if back_z is not None:
-            s = s + term(back_z, ax * k[4], ay * k[4]) + term(back_z, ex * k[5], ey * k[5])
-            s = s + term(back_z, ax * k[6], ay * k[6]) + term(back_z, ex * k[7], ey * k[7])
-        ao += np.where(it > j, s, f32(0))
-    if slice_:  # occlusion 1 - visibility
-        with np.errstate(divide="ignore", invalid="ignore"):
-            vis = np.where(op > 0, f32(1) - ao / op, f32(0))
-        v = np.minimum(np.maximum(vis * f32(intensity), f32(0)), f32(1))
-    else:
-        count = (it * (8 if back_z is not None else 4)).astype(np.float32)
-        v = np.minimum(ao * f32(intensity) / count, f32(1))
-    v = v + f32(contrast) * v * (f32(1) - v)
-    keep = (z > 0) if own_ok is None else (z > 0) & own_ok
-    return np.where(keep, f32(1) - v, f32(1)).astype(np.float32)
+        t = k / np.sqrt(np.where(k2 > 0, k2, 1.0))
+    t = np.where((k2 > 0) & (t < tflat), t, tmax)
+    return np.maximum(t, tmin).astype(np.float32)
 
 
-def s_arcf(c):
-    """F(c) = acos c - c sqrt(1 - c^2) in arithmetic (as s_arcf in ssao.cl)."""
-    a = np.abs(c)
-    u = f32(1) - a
-    r = u * np.sqrt(u) * (f32(1.5708461) + a * (f32(0.355134) + a * (f32(-0.04943463) + f32(0.00911253) * a)))
-    return np.where(c < 0, f32(3.14159265) - r, r).astype(np.float32)
+def back_thickness(back, z, cam: dict, far: float, step: int = 1) -> np.ndarray:
+    """Distance from the front to the nearest back face along the view (SOLID if none)."""
+    zb = view_depth(back, None, cam, far, step)
+    with np.errstate(invalid="ignore"):
+        ok = (zb > 0) & (zb > z)
+    return np.where(ok, np.minimum(zb - z, SOLID), SOLID).astype(np.float32)
 
 
+def depth_levels(w: int, h: int, max_offset_px: float) -> list[tuple[int, int]]:
+    """(width, height) of the decimated depth levels for screen radii up to the offset."""
+    n = sum(max_offset_px >= 2 ** (MIP_Q + k) for k in range(1, MAX_LEVELS + 1))
+    return [(-(-w // 2 ** lv), -(-h // 2 ** lv)) for lv in range(n + 1)]
+
+
+# -- the estimator -------------------------------------------------------------------------
+def ign(x, y):
+    """Interleaved gradient noise (Jimenez 2014) in float32."""
+    r = (f32(0.06711056) * x + f32(0.00583715) * y).astype(np.float32)
+    r = (f32(52.9829189) * (r - np.floor(r))).astype(np.float32)
+    return (r - np.floor(r)).astype(np.float32)
+
+
+def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_px: float,
+              nlev: int, seed_xy: tuple[float, float], intensity: float, scale: float,
+              bias: float) -> np.ndarray:
+    """AO of one level (see ``clkernels/ssao.cl``): one slice per pixel, both sides marched
+    in ``steps`` steps, each sample a slab of thickness T behind it, cut to the ray
+    length, the slabs united in equal-weight sector masks; 1 = open."""
+    h, w = z.shape
+    ys, xs = np.mgrid[0:h, 0:w].astype(np.float32)
+    fg = (z > 0) & (n != 0).any(-1)
+    zz = np.where(fg, z, f32(1)).astype(np.float64)
+    fx, fy, cx, cy = cam["fx"], cam["fy"], cam["cx"], cam["cy"]
+    p = np.stack([zz * (xs + 0.5 - cx) / fx, zz * (ys + 0.5 - cy) / fy, zz], -1)
+    V = -p / np.linalg.norm(p, axis=-1, keepdims=True)
+    nn = n.astype(np.float64)
+    nv = np.maximum((nn * V).sum(-1), 0.0)
+    gx_, gy_ = xs + f32(seed_xy[0]), f32(seed_xy[1]) + ys
+    r1 = ign(gx_, gy_)
+    r2 = ign(gx_ + f32(5.588238), gy_ + f32(5.588238)).astype(np.float64)
+    phi = np.pi * r1.astype(np.float64)
+    sdx, sdy = np.cos(phi), np.sin(phi)
+    e = np.stack([sdx / fx, sdy / fy, np.zeros_like(sdx)], -1)
+    o = e - (e * V).sum(-1, keepdims=True) * V
+    on = np.linalg.norm(o, axis=-1, keepdims=True)
+    o = o / on
+    a = np.cross(e, V) / on  # the slice plane's unit axis
+    na = (nn * a).sum(-1)
+    npj = nn - na[..., None] * a  # the normal projected into the plane
+    gam = np.arctan2((npj * o).sum(-1), (npj * V).sum(-1))  # its angle from V on the + side
+    L = np.linalg.norm(npj, axis=-1)
+    tv = a - na[..., None] * nn  # moves a point along the tangent plane, across the slice
+    ta = np.maximum((tv * a).sum(-1), 1e-30)
+    radx = np.minimum(radius * prm["radius_mult"] * fx / zz, max_px)
+    rady = np.minimum(radius * prm["radius_mult"] * fy / zz, max_px)
+    # one depth level for every LANES pixels of a row: the largest foreground radius's
+    rm = np.where(fg, np.maximum(radx, rady), 0.0)
+    pad = -w % LANES
+    grp = np.pad(rm, ((0, 0), (0, pad)), mode="edge").reshape(h, -1, LANES).max(-1)
+    grp = np.repeat(grp, LANES, axis=1)[:, :w]
+    with np.errstate(divide="ignore"):
+        lev = np.clip(np.floor(np.log2(np.where(grp > 0, grp, 1.0))).astype(int) - MIP_Q, 0, nlev)
+    levels = [z[::2 ** k, ::2 ** k] for k in range(nlev + 1)]
+    tlev = [t_buf[::2 ** k, ::2 ** k] for k in range(nlev + 1)]
+
+    def w_of(th, g):
+        """The cosine-weighted weight from V to angle th on side g (GTAO's arc)."""
+        return 0.5 * (nv * np.sin(th) ** 2 + g * L * np.sin(gam) * (th - np.sin(th) * np.cos(th)))
+
+    vis = np.zeros((h, w))
+    opn = np.zeros((h, w))
+    for g in (1.0, -1.0):
+        tht = np.clip(np.pi / 2 + g * gam, 0.0, np.pi)  # the tangent line's angle from V
+        wt = w_of(tht, g)
+        mask = np.zeros((h, w), np.uint64)
+        for j in range(steps):
+            u = (j + r2) / steps
+            t = g * u * ((1 - prm["spacing"]) + prm["spacing"] * u)
+            qz = np.zeros((h, w), np.float32)
+            tq = np.zeros((h, w), np.float32)
+            gxq = np.zeros((h, w))
+            gyq = np.zeros((h, w))
+            inside = np.zeros((h, w), bool)
+            for k in range(nlev + 1):
+                at = lev == k
+                if not at.any():
+                    continue
+                s = 2.0 ** k
+                lh, lw = levels[k].shape
+                gx = np.floor((xs + t * radx * sdx) / s + 0.5)
+                gy = np.floor((ys + t * rady * sdy) / s + 0.5)
+                qx, qy = gx.astype(int), gy.astype(int)
+                ins = (qx >= 0) & (qx < lw) & (qy >= 0) & (qy < lh)
+                cqx, cqy = np.clip(qx, 0, lw - 1), np.clip(qy, 0, lh - 1)
+                qz = np.where(at, levels[k][cqy, cqx], qz)
+                tq = np.where(at, tlev[k][cqy, cqx], tq)
+                gxq, gyq = np.where(at, gx * s, gxq), np.where(at, gy * s, gyq)
+                inside |= at & ins
+            # d = q - p as (qz - z) uq + z (uq - up): exact zero on the pixel itself
+            dz = qz.astype(np.float64) - zz
+            d = np.stack([dz * (gxq + 0.5 - cx) / fx + zz * (gxq - xs) / fx,
+                          dz * (gyq + 0.5 - cy) / fy + zz * (gyq - ys) / fy, dz], -1)
+            l2 = (d * d).sum(-1)
+            d2 = d - tv * ((d * a).sum(-1) / ta)[..., None]  # into the plane, along the tangent plane
+            dv = (d2 * V).sum(-1)
+            sx = g * (d2 * o).sum(-1)
+            q2 = dv * dv + sx * sx
+            ok = inside & (qz > 0) & (q2 > 0.25 * l2) & (sx > 0) & fg
+            if bias:
+                dn = (d * nn).sum(-1)
+                ok &= dn * np.abs(dn) > np.sign(bias) * bias * bias * q2
+            te = tq / (1 + scale / radius * np.sqrt(q2)) if scale else tq.astype(np.float64)
+            # the slab q - s V, s in [0, T], within the ray length of p
+            with np.errstate(invalid="ignore"):
+                sr = np.sqrt(np.maximum(radius * radius - sx * sx, 0.0))
+            s0, s1 = np.maximum(dv - sr, 0.0), np.minimum(dv + sr, te)
+            ok &= (radius * radius - sx * sx > 0) & (s1 > s0)
+            thf = np.minimum(np.arctan2(sx, dv - s0), tht)
+            thb = np.minimum(np.arctan2(sx, dv - s1), tht)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                iw = np.where(wt > 0, SECTORS / np.where(wt > 0, wt, 1.0), 0.0)
+            bl = np.floor(np.clip(w_of(thf, g) * iw, 0, SECTORS) + 0.5).astype(np.uint64)
+            bh = np.floor(np.clip(w_of(thb, g) * iw, 0, SECTORS) + 0.5).astype(np.uint64)
+            one = np.uint64(1)
+            bits = ((one << bh) - one) & ~((one << bl) - one)
+            mask |= np.where(ok, bits, np.uint64(0))
+        set_bits = np.zeros((h, w))
+        for b in range(SECTORS):
+            set_bits += ((mask >> np.uint64(b)) & np.uint64(1)).astype(np.float64)
+        vis += wt * (1 - set_bits / SECTORS)
+        opn += wt
+    with np.errstate(divide="ignore", invalid="ignore"):
+        v = np.where(opn > 0, 1 - vis / np.where(opn > 0, opn, 1.0), 0.0)
+    v = np.clip(v * intensity, 0, 1)
+    v = v + prm["contrast"] * v * (1 - v)
+    return np.where(fg, 1 - v, 1.0).astype(np.float32)
+
+
+# -- blur and upsampling -------------------------------------------------------------------
 def depth_weight(zq, zp, inv_sz=1.0 / DEPTH_SIGMA):
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         t = (zq - zp) * (f32(inv_sz) / zp)
@@ -233,7 +290,7 @@ def depth_weight(zq, zp, inv_sz=1.0 / DEPTH_SIGMA):
 
 
 def blur(ao, z, radius: int):
-    """Separable depth-aware bilateral blur (horizontal then vertical)."""
+    """Separable depth-aware bilateral blur (horizontal then vertical); background 1."""
     h, w = z.shape
     ys, xs = np.mgrid[0:h, 0:w]
     out = ao
@@ -253,7 +310,7 @@ def blur(ao, z, radius: int):
 
 
 def upsample(lo, lz, z):
-    """Depth-aware upsampling of half-resolution AO (see ssao_upsample)."""
+    """Depth-aware upsampling of half-resolution AO (see ssao_upsample); background 1."""
     h, w = z.shape
     lh, lw = lz.shape
     ys, xs = np.mgrid[0:h, 0:w]
@@ -266,7 +323,7 @@ def upsample(lo, lz, z):
     ws = np.zeros((h, w), np.float32)
     best = lo[y0, x0]
     bd = np.full((h, w), np.inf, np.float32)
-    for k, (yy, xx, bw) in enumerate(taps):
+    for yy, xx, bw in taps:
         zq = lz[yy, xx]
         wt = bw.astype(np.float32) * depth_weight(zq, z)
         s += wt * lo[yy, xx]
@@ -280,36 +337,44 @@ def upsample(lo, lz, z):
     return np.where(z > 0, v, f32(1)).astype(np.float32)
 
 
-def ssao(position, normal, samples=16, radius=1.0, intensity=None, scale=None, bias=None,
-         depth=None, fov_y=None, back_position=None, lod=False, far=None, blur_radius=0,
-         seed=0, half_res=False, max_radius_px=None, cutoff=None, falloff=None,
-         radius_mult=None, pattern=None, contrast=None, radius_power=None,
-         estimator=None, mips=True) -> np.ndarray:
-    """Reference of :func:`gpgpu_fx.ssao` (same parameters; ``blur_radius`` = ``blur``)."""
-    prm = _fx.resolve_params(samples, back_position is not None, radius, intensity, scale, bias,
-                             radius_mult, cutoff, falloff, pattern, contrast, radius_power,
-                             estimator)
-    far_bg = FAR_DEFAULT if far is None else far
+def noise_offsets(seed: int) -> tuple[float, float]:
+    """Pixel offsets of the noise pattern for a seed."""
+    s = int(seed) & 0x7FFFFFFF
+    return float((s * 7919) % 61), float((s * 104729 + s // 61) % 67)
+
+
+def ssao(position, normal, *, samples: int = 16, radius: float = 1.0, depth=None,
+         fov_y: float | None = None, back_position=None, blur_radius: int = 0,
+         half_res: bool = False, seed: int = 0, intensity: float | None = None,
+         scale: float | None = None, bias: float | None = None,
+         params: dict | None = None) -> np.ndarray:
+    """Reference of :func:`gpgpu_fx.ssao` (``blur_radius`` = ``blur``); ``params``: the
+    internals (``PARAMS`` field names; missing ones take ``PARAMS``'s)."""
+    prm = dict(PARAMS, **(params or {}))
+    intensity = prm["intensity"] if intensity is None else intensity
+    scale = prm["scale"] if scale is None else scale
+    bias = prm["bias"] if bias is None else bias
     position = np.asarray(position, np.float32)
     h, w = position.shape[:2]
-    rec = camera(position, depth, far_bg, fov_y, lod and far is None)
-    cam = _fx.camera_from_record(rec)
-    z = prepare(position, depth, far_bg, cam)
-    lod_far = far_bg if far is not None else float(rec[20])
+    far = prm["far"]
+    cam = camera(position, depth, far, fov_y)
     step = 2 if half_res else 1
-    zl = prepare(position, depth, far_bg, cam, step) if half_res else z
-    nl, n_ok = normals(normal, cam, step)
-    bz = None
+    lcam = _half(cam) if half_res else cam
+    z_full = view_depth(position, depth, cam, far)
+    z = view_depth(position, depth, cam, far, step)
+    n = view_normals(normal, cam, step)
     if back_position is not None:
-        bz = prepare(back_position, None, far_bg, cam, step)
-    lcam = _fx.camera_from_record(rec, 1) if half_res else cam
-    max_px = (max(h, w) / 4 if max_radius_px is None else max_radius_px) / step
-    ao = occlusion(zl, nl, bz, lcam, radius * prm["radius_mult"], samples, prm["intensity"],
-                   prm["scale"], prm["bias"], seed, max_px, lod, lod_far, prm["range2"], n_ok,
-                   prm["window"], prm["tangent"], prm["contrast"], prm["radius_power"],
-                   prm["slice"], mips)
+        t_buf = back_thickness(back_position, z, cam, far, step)
+    else:
+        t_buf = curvature_thickness(z, n, lcam, prm["thick_k"], prm["thick_min"] * radius,
+                                    prm["thick_k"] * prm["flat_radius"] * radius,
+                                    prm["thick_max"] * radius)
+    max_px = prm["max_radius"] * max(h, w) / step
+    nlev = len(depth_levels(z.shape[1], z.shape[0], max_px if prm["mips"] else 0.0)) - 1
+    ao = occlusion(z, t_buf, n, lcam, radius, samples // 2, prm, max_px, nlev, noise_offsets(seed),
+                   intensity, scale, bias)
     if half_res:
-        ao = upsample(ao, zl, z)
+        ao = upsample(ao, z, z_full)
     if blur_radius:
-        ao = blur(ao, z, blur_radius)
+        ao = blur(ao, z_full, blur_radius)
     return ao
