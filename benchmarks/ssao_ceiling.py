@@ -49,7 +49,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 THICKNESS = (0.25, 0.5, 1.0, math.inf)          # the analytic default (boxes 0.7-1.2 deep)
-CYCLES_THICKNESS = (0.1, 0.25, 0.5, 1.0, 2.0, math.inf)
+CYCLES_THICKNESS = (0.025, 0.05, 0.1, 0.25, 0.5, 1.0, 2.0, math.inf)
 CHUNK = 2048                                     # pixels marched together
 
 
@@ -259,7 +259,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=24, help="points per ray (24)")
     ap.add_argument("--thickness", type=float, nargs="*", default=None,
                     help="object thicknesses to try, world units (analytic: 0.25 0.5 1 inf, "
-                         "the scenes' boxes are 0.7-1.2 deep; Cycles: 0.1 0.25 0.5 1 2 inf)")
+                         "the scenes' boxes are 0.7-1.2 deep; Cycles: 0.025 0.05 0.1 0.25 0.5 1 2 inf)")
     ap.add_argument("--scenes", nargs="*", default=None, help="analytic scene names (default all)")
     ap.add_argument("--cycles", nargs="*", default=None, metavar="FILE",
                     help="Cycles G-buffers instead of the analytic scenes (none named: all found)")
