@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import math
 import shutil
 import subprocess
 import sys
@@ -40,10 +41,15 @@ def _check_geometry(g: cycles.CyclesGBuffer) -> None:
     yy, xx = np.mgrid[0:h, 0:w]
     f = g.focal_px
     # foreground positions project to their own pixel's centre (all but the edge pixels,
-    # where the pixel filter mixes two surfaces' positions)
+    # where the pixel filter mixes two surfaces' positions), within what rounding the
+    # world positions to the file's precision moves them: per axis |x| 2^-11 (half) or
+    # 2^-24 (float), at most sqrt(3) times that in view space, f (1 + tan) / z in pixels
+    ulp = 2.0 ** (-11 if g.camera.get("half") else -24)
+    tan = max(w, h) / 2 / f
+    tol = 0.01 + f * (1 + tan) * math.sqrt(3) * ulp * np.abs(g.position[m]).max(-1) / v[:, 2]
     ex = np.abs(v[:, 0] / v[:, 2] * f + w / 2 - (xx[m] + 0.5))
     ey = np.abs(v[:, 1] / v[:, 2] * f + h / 2 - (yy[m] + 0.5))
-    assert np.percentile(ex, 99) < 0.01 and np.percentile(ey, 99) < 0.01
+    assert np.mean(ex <= tol) > 0.99 and np.mean(ey <= tol) > 0.99
     assert max(ex.max(), ey.max()) < 0.5
     # planar depth is the view z
     assert np.abs(v[:, 2] - g.depth[m]).max() < 2e-3 * g.depth[m].max()
