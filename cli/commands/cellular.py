@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ..common import parse_size, require_float_file, texture_parser
+from ..common import parse_size, require_float_file, texture_parser, write_kwargs
 
 EPILOG = """examples:
   gpgpu-fx cellular -o cells.png --size 512x512 --cells 8
@@ -29,16 +29,18 @@ def _cells(text: str) -> tuple[int, int]:
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = texture_parser(
-        sub, "cellular", help="cellular (Worley) textures: F1, F2, F2-F1, exact or 3x3 search",
+        sub, "cellular", help="cellular (Worley) textures: F1, F2, F2-F1, cell value..., exact or 3x3 search",
         description="Write a cellular texture: one hashed, jittered feature point per grid "
         "cell (nothing stored, any resolution), and per pixel the distance to the nearest "
         "(F1) or second nearest (F2) point, or their difference.",
         epilog=EPILOG)
     p.add_argument("--cells", type=_cells, default=(8, 8), metavar="N|NXxNY",
                    help="grid cells across the image, one feature point each (default 8)")
-    p.add_argument("--feature", choices=["f1", "f2", "f2-f1"], default="f1",
+    p.add_argument("--feature", choices=["f1", "f2", "f2-f1", "f1+f2", "f1*f2", "f1/f2", "cell"],
+                   default="f1",
                    help="f1: nearest point; f2: second nearest; f2-f1: their difference "
-                   "(cell borders) (default f1)")
+                   "(cell borders); f1+f2, f1*f2, f1/f2; cell: a random value per cell "
+                   "(default f1)")
     p.add_argument("--metric", choices=["euclidean", "manhattan", "chebyshev"],
                    default="euclidean", help="distance metric (default euclidean)")
     p.add_argument("--search", choices=["exact", "3x3", "5x5", "brute"], default="exact",
@@ -62,5 +64,5 @@ def run(args: argparse.Namespace) -> int:
     w, h = args.size
     img = cellular((h, w), args.cells, args.feature, args.metric, args.jitter, args.search,
                    args.tileable, args.seed, normalize=not args.raw)
-    write_image(args.output, img, channels=["Y"])
+    write_image(args.output, img, channels=["Y"], **write_kwargs(args))
     return 0
