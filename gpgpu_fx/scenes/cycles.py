@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ImageIOError
+from .._paths import shared_data
 from ..io import read_image
 
 PARTS = ("ViewLayer.Depth", "ViewLayer.Position", "ViewLayer.Normal", "ViewLayer.Ambient Occlusion")
@@ -150,18 +151,18 @@ def load(path: str | os.PathLike) -> CyclesGBuffer:
 
 def checkout() -> Path | None:
     """The repository checkout the benchmark data lives in: ``$GPGPU_FX_CHECKOUT`` when set,
-    else the source tree of an editable install; None for an installed package alone."""
+    else the current directory when it is one (holds ``benchmarks/data``); None otherwise
+    (the installed package does not carry the renders)."""
     env = os.environ.get("GPGPU_FX_CHECKOUT")
     if env:
         return Path(env).resolve()
-    root = Path(__file__).resolve().parents[2]
-    return root if (root / "benchmarks").is_dir() else None
+    cwd = Path.cwd()
+    return cwd if (cwd / "benchmarks" / "data").is_dir() else None
 
 
 def shared_dir() -> Path | None:
-    """``../shared/data/blender`` beside the checkout (None without a checkout)."""
-    root = checkout()
-    return root.parent / "shared" / "data" / "blender" if root else None
+    """``blender`` in the shared data folder (:func:`gpgpu_fx._paths.shared_data`), or None."""
+    return shared_data("blender")
 
 
 def data_dir() -> Path | None:
