@@ -80,7 +80,8 @@ def compile_report(flags: str) -> dict:
         cpu = sorted(set(re.findall(r"-target-cpu (\S+)", log)))
         remarks = re.split(r"<unknown>:0:0: ", log)
         loops = [r.strip()[:80] for r in remarks
-                 if re.match(r"(vectorized loop|loop not vectorized|the cost-model indicates)", r.strip())]
+                 if re.match(r"(vectorized loop|loop not vectorized:|the cost-model indicates that "
+                             r"vectorization)", r.strip())]
         so = next(tmp.rglob("ssao_main.so"), None)
         return dict(target_cpu=cpu, loops=loops, packed=_packed(so) if so else None)
     finally:
@@ -106,9 +107,10 @@ def _describe(name: str, rep: dict) -> str:
     pk = rep["packed"]
     share = f"{100 * pk['packed'] / max(1, pk['packed'] + pk['scalar']):.0f}% of its floating-point " \
             f"instructions packed" if pk else "objdump not found: packed share unknown"
-    return (f"  {name}: -target-cpu {', '.join(rep['target_cpu']) or '?'}; work-item loop: "
-            f"{vec} vectorised, {len(decl)} not" + (f" ({decl[0]})" if decl else "")
-            + f"; ssao_main is written in float8 (8 pixels per work-item): {share}")
+    why = sorted(set(decl))
+    return (f"  {name}: -target-cpu {', '.join(rep['target_cpu']) or '?'}; LLVM's loops in "
+            f"ssao_main: {vec} vectorised, {len(decl)} not" + (f" ({'; '.join(why[:2])})" if why else "")
+            + f"; ssao_main computes 8 pixels per work-item in float8, {share}")
 
 
 def main() -> None:

@@ -110,6 +110,7 @@ __kernel void ssao_thickness(__global float* restrict zt, __global const float* 
     float8 xf = convert_float8(xc);
     float8 p0 = z * ((xf + 0.5f - cx) * ifx), p1 = z * (((float)y + 0.5f - cy) * ify);
     float8 k2 = 0.0f;
+#pragma unroll
     for (int k = 0; k < 4; k++) {
         int dx = (k == 0) - (k == 1), dy = (k == 2) - (k == 3);
         int8 qx = xc + dx, qy = yv + dy;
@@ -129,7 +130,7 @@ __kernel void ssao_thickness(__global float* restrict zt, __global const float* 
     }
     float tflat = prm[PRM_THICK_FLAT];
     float8 t = prm[PRM_THICK_K] / V8_SQRT(k2 > 0.0f ? k2 : (float8)(1.0f));
-    t = (k2 > 0.0f) & (t < tflat) ? t : (float8)(prm[PRM_THICK_MAX]);
+    t = ((k2 > 0.0f) & (t < tflat)) ? t : (float8)(prm[PRM_THICK_MAX]);
     t = V8_MAX(t, (float8)(prm[PRM_THICK_MIN]));
     float a[8] = {t.s0, t.s1, t.s2, t.s3, t.s4, t.s5, t.s6, t.s7};
     for (int k = 0; k < 8 && x0 + k < w; k++) zt[2 * (y * w + x0 + k) + 1] = a[k];
@@ -306,6 +307,9 @@ __kernel GFX_ARCH_ATTR void ssao_main(__global const float* restrict zt,
         float8 iw = wt > 0.0f ? (float)SECTORS / wt : (float8)(0.0f);  // W to sectors
         float8 ge0 = g * ce0, ge1 = g * ce1, gev = g * cev, gs = g * cs;
         uint8 mask = 0;
+        // unrolled: each step's constants fold, and the gathers of several steps are in
+        // flight at once
+#pragma unroll
         for (int j = 0; j < STEPS; j++) {
             float8 u = ((float)j + r2) * (1.0f / (float)STEPS);
             float8 t = g * u * ((1.0f - spc) + spc * u);

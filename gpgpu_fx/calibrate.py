@@ -37,6 +37,7 @@ import sys
 import time
 from dataclasses import dataclass
 from functools import lru_cache
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -214,7 +215,7 @@ def _short(e: dict) -> dict:
 
 def write_table(results: dict[tuple[int, bool], fx.Tuning], about: dict) -> Path:
     """Write the data file the effect reads (``ssao_tuning.json`` beside it)."""
-    path = Path(fx.__file__).with_name(fx.TUNING_FILE)
+    path = Path(str(resources.files("gpgpu_fx.effects").joinpath(fx.TUNING_FILE)))
     data = dict(about=about, front={}, back={})
     for (s, back), tun in sorted(results.items()):
         data["back" if back else "front"][str(s)] = {k: getattr(tun, k) for k in fx.Tuning.FITTED}
