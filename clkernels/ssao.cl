@@ -70,15 +70,12 @@ __kernel void ssao_prep(__global const float* restrict pos, __global const float
     zt[2 * i + 1] = SOLID;
 }
 
-// The view-space unit normals of eight pixels of the caller's buffer (nch channels, rows
-// nsw wide, every nstep-th pixel) at int8 pixel coordinates (qx, qy) of the level,
-// rotated by the camera record; zero where unusable.
-#define V8_VIEW_NORMAL(qx, qy, m0, m1, m2) {                                                \
+// The unit normals of eight pixels of the caller's buffer (nch channels, rows nsw wide,
+// every nstep-th pixel) at int8 pixel coordinates (qx, qy) of the level, in the caller's
+// frame (normal changes are the same in every frame); zero where unusable.
+#define V8_UNIT_NORMAL(qx, qy, m0, m1, m2) {                                                \
         int8 ns_ = nch * ((qy) * (nstep * nsw) + (qx) * nstep);                              \
-        float8 N0_ = V8_GATHER(nrm, ns_), N1_ = V8_GATHER(nrm, ns_ + 1), N2_ = V8_GATHER(nrm, ns_ + 2); \
-        m0 = cam[CAM_ROT] * N0_ + cam[CAM_ROT + 1] * N1_ + cam[CAM_ROT + 2] * N2_;        \
-        m1 = cam[CAM_ROT + 3] * N0_ + cam[CAM_ROT + 4] * N1_ + cam[CAM_ROT + 5] * N2_;    \
-        m2 = cam[CAM_ROT + 6] * N0_ + cam[CAM_ROT + 7] * N1_ + cam[CAM_ROT + 8] * N2_;    \
+        m0 = V8_GATHER(nrm, ns_); m1 = V8_GATHER(nrm, ns_ + 1); m2 = V8_GATHER(nrm, ns_ + 2); \
         float8 nn_ = m0 * m0 + m1 * m1 + m2 * m2;                                          \
         int8 ok_ = (nn_ > 1e-12f) & (nn_ < 1e30f);                                         \
         float8 k_ = ok_ ? 1.0f / V8_SQRT(ok_ ? nn_ : (float8)(1.0f)) : (float8)(0.0f);    \
@@ -104,9 +101,12 @@ __kernel void ssao_thickness(__global float* restrict zt, __global const float* 
     int8 xc = xi < w ? xi : (int8)(w - 1);
     int8 yv = (int8)(y);
     float8 z = V8_GATHER(zt, 2 * (y * w + xc));
-    float8 n0, n1, n2;
-    V8_VIEW_NORMAL(xc, yv, n0, n1, n2)
-    int8 ok = (z > 0.0f) & ((n0 != 0.0f) | (n1 != 0.0f) | (n2 != 0.0f));
+    float8 u0, u1, u2;  // the pixel's normal in the caller's frame, and in view space
+    V8_UNIT_NORMAL(xc, yv, u0, u1, u2)
+    float8 n0 = cam[CAM_ROT] * u0 + cam[CAM_ROT + 1] * u1 + cam[CAM_ROT + 2] * u2;
+    float8 n1 = cam[CAM_ROT + 3] * u0 + cam[CAM_ROT + 4] * u1 + cam[CAM_ROT + 5] * u2;
+    float8 n2 = cam[CAM_ROT + 6] * u0 + cam[CAM_ROT + 7] * u1 + cam[CAM_ROT + 8] * u2;
+    int8 ok = (z > 0.0f) & ((u0 != 0.0f) | (u1 != 0.0f) | (u2 != 0.0f));
     float8 xf = convert_float8(xc);
     float8 p0 = z * ((xf + 0.5f - cx) * ifx), p1 = z * (((float)y + 0.5f - cy) * ify);
     float8 k2 = 0.0f;
@@ -119,12 +119,12 @@ __kernel void ssao_thickness(__global float* restrict zt, __global const float* 
         qy = V8_CLAMP(qy, (int8)(0), (int8)(h - 1));
         float8 zq = V8_GATHER(zt, 2 * (qy * w + qx));
         float8 m0, m1, m2;
-        V8_VIEW_NORMAL(qx, qy, m0, m1, m2)
+        V8_UNIT_NORMAL(qx, qy, m0, m1, m2)
         in &= (zq > 0.0f) & ((m0 != 0.0f) | (m1 != 0.0f) | (m2 != 0.0f));
         float8 d0 = zq * ((convert_float8(qx) + 0.5f - cx) * ifx) - p0;
         float8 d1 = zq * ((convert_float8(qy) + 0.5f - cy) * ify) - p1, d2 = zq - z;
         float8 l2 = d0 * d0 + d1 * d1 + d2 * d2, pn = d0 * n0 + d1 * n1 + d2 * n2;
-        float8 e0 = m0 - n0, e1 = m1 - n1, e2 = m2 - n2;
+        float8 e0 = m0 - u0, e1 = m1 - u1, e2 = m2 - u2;
         float8 c2 = (e0 * e0 + e1 * e1 + e2 * e2) / V8_MAX(l2, (float8)(1e-30f));
         k2 = (in & (l2 > 0.0f) & (pn * pn < 0.0625f * l2) & (c2 > k2)) ? c2 : k2;
     }
