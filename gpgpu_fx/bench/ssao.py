@@ -37,8 +37,7 @@ def _settings(quick: bool) -> list[tuple[str, dict]]:
           ("16 samples, blur 4", dict(samples=16, blur=4)),
           ("8 samples, blur 4", dict(samples=8, blur=4)),
           ("16 half-res, blur 2", dict(samples=16, half_res=True)),
-          ("32 half-res, blur 2", dict(samples=32, half_res=True)),
-          ("16 + back faces", dict(samples=16, back=True))]
+          ("32 half-res, blur 2", dict(samples=32, half_res=True))]
     if not quick:
         s += [("8 half-res, blur 2", dict(samples=8, half_res=True)),
               ("24 half-res, blur 4", dict(samples=24, half_res=True, blur=4))]
@@ -161,6 +160,7 @@ def bench_ssao(ctx: BenchContext) -> list[BenchRecord]:
     for r in rows:
         if r.device_ms is not None:
             r.extra["vs_default"] = round(r.device_ms / base.device_ms, 3)
+    _back_note(ctx, cases, dpos, dnrm, dback, mp, repeat)
     _cost_curve(ctx, dpos, dnrm, w, h, big, repeat)
     _failures(ctx, cases)
     _blender_note(ctx)
@@ -168,6 +168,18 @@ def bench_ssao(ctx: BenchContext) -> list[BenchRecord]:
                      f"{base.device_ms:.1f} ms = {base.device_ms / mp:.1f} ms/MP device time (bar: "
                      f"16 samples at 1920x1080 <= 40 ms/MP); error on {len(cases)} unseen scenes")
     return rows
+
+
+def _back_note(ctx: BenchContext, cases, dpos, dnrm, dback, mp: float, repeat: int) -> None:
+    """The back-face buffer (exact thickness) exists for the analytic scenes only, so its
+    error is not comparable with the chart's: a note beside the same scenes without it."""
+    an = [c for c in cases if c.kind == "analytic"]
+    with_back, without = accuracy(an, dict(back=True)), accuracy(an, {})
+    t = time_interleaved({"back": lambda: fx.ssao(dpos, dnrm, radius=RADIUS, back_position=dback),
+                          "front": lambda: fx.ssao(dpos, dnrm, radius=RADIUS)}, repeat=repeat)
+    ctx.notes.append(f"ssao: back-face buffer (exact thickness), unseen analytic scenes only: RMSE "
+                     f"{with_back['rmse']:.4f} against {without['rmse']:.4f} without, "
+                     f"{t['back'][0] / mp:.1f} against {t['front'][0] / mp:.1f} ms/MP")
 
 
 def _cost_curve(ctx: BenchContext, dpos, dnrm, w: int, h: int, big, repeat: int) -> None:
