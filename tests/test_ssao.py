@@ -366,9 +366,8 @@ def _sphere_on_plane_rmse(w: int, h: int, r: float) -> tuple[float, float]:
 
 
 def test_sphere_on_a_plane_far_closer_than_before():
-    """A guard, not the bar: the first estimator's RMSE there was 0.114 at every
-    resolution; at two scales and resolutions this one stays within 0.055 (the bar, 0.05,
-    is the next test)."""
+    """A guard, not the bar: within 0.055 at two scales and resolutions (the bar, 0.05, is
+    the next test)."""
     for (w, h), r in (((160, 120), 1.0), ((320, 240), 0.25)):
         e, c = _sphere_on_plane_rmse(w, h, r)
         assert e <= 0.055 and c >= 0.93

@@ -34,8 +34,7 @@ Channels are detected (Blender ViewLayer.Position/Normal/Depth, P/N/Z, position/
 depth); flags override. With a depth channel, P/N are taken as world-space (the
 occlusion term only needs distances and angles); without one, as view-space (camera
 looking down +z, y down; D3D, Unity, OpenGL and Blender axes are recognised). AO out:
-1 = open, 0 = fully occluded, as Cycles', Arnold's and RenderMan's AO passes (the first
-release wrote occlusion, 0 = open).
+1 = open, 0 = fully occluded, as Cycles', Arnold's and RenderMan's AO passes.
 A stereo file (parts with a view, or a multiView layer) gives one AO part per view
 unless --view picks one. The output keeps the source part's data and display windows,
 view and metadata, and its pixel type (a half G-buffer gives half AO; -d changes it)."""
