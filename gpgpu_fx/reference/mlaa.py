@@ -12,6 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._shared import MLAA_BUMP_LENGTH
+from ..colour import display_referred
+
 FLAG_H, FLAG_V = 1, 2
 _LUMA = np.array([77, 150, 29])  # BT.601 in 8.8 fixed point, as the kernel
 
@@ -121,7 +124,6 @@ def _q255(a: float) -> int:
 
 # ---- mode="fit": X junctions, corners, fitted staircases ------------------------------
 
-BUMP_LENGTH = 2.0  # a step with nothing beyond it (a bump, a dash's end) fades over 2 px
 
 
 class _Lines:
@@ -142,6 +144,11 @@ class _Lines:
     def split(self, line: int, c: int) -> bool:
         """An X junction at c | c + 1: both rows of the edge line cross there."""
         return self.vf(line, c) and self.vf(line + 1, c)
+
+    def checker(self, line: int, x0: int, x1: int) -> bool:
+        """A checker cell: a run of one pixel crossed on both rows at both ends (uniform
+        noise, dither, checkerboards). No silhouette can be read from it: it stays as it is."""
+        return x0 == x1 and self.split(line, x0 - 1) and self.split(line, x0)
 
     def runs(self, line: int):
         x = 0
@@ -186,8 +193,11 @@ class _Lines:
             return 0
         if not self.hf(line - sg, xb):
             # no run beyond the step: a corner where the crossing edge goes on past it
-            # (Jimenez et al. 2012 detect corners the same way), else a bump
-            if self.vf(line - 1 if sg > 0 else line + 2, c):
+            # (Jimenez et al. 2012 detect corners by the same continuation), unless it
+            # stops one pixel further with a stair going on beyond it there (a staircase
+            # with two-pixel risers: near 45 degrees, on curves), else a bump
+            r1, r2 = (line - 1, line - 2) if sg > 0 else (line + 2, line + 3)
+            if self.vf(r1, c) and (self.vf(r2, c) or not self.hf(line - 2 * sg, xb)):
                 return 0
             return 2 * sg
         return sg
@@ -220,13 +230,16 @@ def fit_heights(lines: _Lines, line: int, x0: int, x1: int, max_search: int = 64
     """Silhouette height above the edge line at x = x0, x0 + 0.5, ..., x1 + 1 for the run
     [x0, x1] (None when it stays straight).
 
-    Z (steps in opposite directions): the least-squares line x = p + q h through the two
-    step midpoints (h = +-0.5) and, where the neighbouring stairs continue the staircase,
-    their far step midpoints (h = +-1.5), so near-45 degree staircases get their slope and
-    phase from four steps instead of two. L and U: from each step a line down to the edge
+    A checker cell (:meth:`_Lines.checker`) stays straight. Z (steps in opposite
+    directions): the least-squares line x = p + q h through the two step midpoints
+    (h = +-0.5) and, where the neighbouring stairs continue the staircase, their far step
+    midpoints (h = +-1.5), so near-45 degree staircases get their slope and phase from four
+    steps instead of two. L and U: from each step a line down to the edge
     line over the stair beyond it (where there is one), else over half the run (as in
     Jimenez's MLAA), a bump over at most 2 px.
     """
+    if lines.checker(line, x0, x1):
+        return None
     hl = lines.end(line, x0, x0 - 1)
     hr = lines.end(line, x1, x1 + 1)
     if hl == 0 and hr == 0:
@@ -261,7 +274,7 @@ def fit_heights(lines: _Lines, line: int, x0: int, x1: int, max_search: int = 64
             continue
         length = 0.5 * (b - a)
         if bump:
-            length = min(length, BUMP_LENGTH)
+            length = min(length, MLAA_BUMP_LENGTH)
         if f is not None:
             length = min(abs(xe - f), length) if both else abs(xe - f)
         length = min(length, float(max_search))
@@ -445,8 +458,6 @@ def mlaa(img: np.ndarray, threshold: float = 16, edges: str = "color", depth=Non
     img = np.asarray(img)
     det = img
     if colorspace is not None and edges != "depth":
-        from ..effects.mlaa import display_referred
-
         det = display_referred(img, colorspace)
     flags = discontinuities(det, threshold, edges, depth, depth_threshold)
     if show_edges_:
