@@ -9,7 +9,7 @@ of five generators, the *kinds*:
     spheres, boxes (turned, sometimes tipped) and cylinders (standing or lying) resting
     on the floor, often touching: contact creases and concave edges;
 ``floating``
-    objects hovering above the floor at gaps from 0.05x to 1.5x their size (the first
+    objects hovering above the floor at gaps from 0.05 to 1.5 times their size (the first
     within the rays' reach), sometimes before a wall: the screen cannot tell how thick
     the occluder is;
 ``thin``
@@ -21,8 +21,8 @@ of five generators, the *kinds*:
     some of each.
 
 Each scene has an object size ``size`` (a typical object's diameter, world units, drawn
-from 0.5 to 2 so that absolute scale varies too) and a ray length ``ray_len`` from 0.25x
-to 5x that size (log-uniform, spread evenly over a family's scenes), and is seen by a
+from 0.5 to 2 so that absolute scale varies too) and a ray length ``ray_len`` from 0.25
+to 5 times that size (log-uniform, spread evenly over a family's scenes), and is seen by a
 random pinhole camera (field of view 35-70 degrees, elevation 8-55 degrees, any
 azimuth from which the scene's walls face the camera).
 
@@ -437,6 +437,6 @@ def sphere_on_plane_case(*, ratio: float = SPHERE_ON_PLANE_RATIO, width: int = 3
 def validation_set(*, per_kind: int = 3, width: int = 160, height: int = 120,
                    spp: int = 1024) -> list[Case]:
     """The analytic validation set: ``cases("validation")`` plus the sphere on a plane
-    with rays 3.3x its radius."""
+    with rays 3.3 times its radius."""
     return cases("validation", per_kind=per_kind, width=width, height=height, spp=spp) + \
         [sphere_on_plane_case(width=width, height=height, spp=spp)]
