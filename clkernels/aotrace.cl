@@ -1,14 +1,15 @@
 // Monte-Carlo ray-traced ambient occlusion of an analytic scene: the ground truth SSAO is
 // calibrated against. Per G-buffer pixel (view-space P, N): `spp` cosine-weighted
 // hemisphere rays (stratified sqrt(spp) x sqrt(spp) grid, jittered by a seeded hash) from
-// P + eps N; the occluded fraction is the share hitting any primitive within ray length R.
-// Cosine weighting makes this the occluded part of the irradiance (the usual AO
-// definition, and the one the closed forms in gpgpu_fx.scenes.gbuffer use).
+// P + eps N; AO is the share of rays that hit no primitive within ray length R (1 = open,
+// as Cycles' AO pass). Cosine weighting makes this the open part of the irradiance (the
+// usual AO definition, and the one the closed forms in gpgpu_fx.scenes.gbuffer use).
 //
 // Primitives: 16 floats each, [0] = type.
 //   0 sphere: [1..3] centre, [4] radius
 //   1 plane:  [1..3] unit normal n, [4] d  (points with dot(n, x) = d)
 //   2 box:    [1..3] centre, [4..6] half extents, [7..9] [10..12] [13..15] unit axes
+//   3 capped cylinder: [1..3] centre, [4] radius, [5] half length, [7..9] unit axis
 #include "common.h"
 
 inline uint hash_u32(uint x) {  // PCG-style integer hash (O'Neill's PCG output function)
@@ -39,6 +40,34 @@ inline int hit_any(__global const float* prims, int nprims, float3 o, float3 d, 
             float dn = dot(n, d);
             if (dn != 0.0f) {
                 float t = (q[4] - dot(n, o)) / dn;
+                if (t > tmin && t < tmax) return 1;
+            }
+        } else if (type == 3) {
+            // the ray's interval inside the infinite cylinder, clipped to the caps' slab
+            float3 ax = (float3)(q[7], q[8], q[9]);
+            float3 rel = o - (float3)(q[1], q[2], q[3]);
+            float oa = dot(rel, ax), da = dot(d, ax);
+            float3 op = rel - oa * ax, dp = d - da * ax;
+            float A = dot(dp, dp), B = dot(op, dp), C = dot(op, op) - q[4] * q[4];
+            float tn = -INFINITY, tf = INFINITY;
+            if (A > 1e-12f) {
+                float disc = B * B - A * C;
+                if (disc < 0.0f) continue;
+                float s = sqrt(disc);
+                tn = (-B - s) / A;
+                tf = (-B + s) / A;
+            } else if (C > 0.0f) {
+                continue;
+            }
+            if (fabs(da) < 1e-12f) {
+                if (fabs(oa) > q[5]) continue;
+            } else {
+                float ta = (-q[5] - oa) / da, tb = (q[5] - oa) / da;
+                tn = fmax(tn, fmin(ta, tb));
+                tf = fmin(tf, fmax(ta, tb));
+            }
+            if (tn <= tf) {
+                float t = tn > tmin ? tn : tf;
                 if (t > tmin && t < tmax) return 1;
             }
         } else {
@@ -73,7 +102,7 @@ __kernel void aotrace(__global const float* restrict pos, __global const float* 
     float3 p = (float3)(pos[3 * i], pos[3 * i + 1], pos[3 * i + 2]);
     float3 n = (float3)(nrm[3 * i], nrm[3 * i + 1], nrm[3 * i + 2]);
     if (!(p.z > 0.0f) || !isfinite(p.z) || !(dot(n, n) > 0.5f)) {
-        out[i] = 0.0f;
+        out[i] = 1.0f;
         return;
     }
     // Orthonormal basis around n (Duff et al., "Building an Orthonormal Basis, Revisited").
@@ -96,5 +125,5 @@ __kernel void aotrace(__global const float* restrict pos, __global const float* 
         float3 d = t1 * (sr * cos(phi)) + t2 * (sr * sin(phi)) + n * sqrt(fmax(0.0f, 1.0f - r2));
         hits += hit_any(prims, nprims, o, d, 0.0f, ray_len);
     }
-    out[i] = (float)hits / (float)(strata * strata);
+    out[i] = 1.0f - (float)hits / (float)(strata * strata);
 }

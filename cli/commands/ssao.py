@@ -1,4 +1,4 @@
-"""`gpgpu-fx ssao`: ambient occlusion from a G-buffer EXR (Mendez's SSAO).
+"""`gpgpu-fx ssao`: ambient occlusion from a G-buffer EXR.
 
 A thin layer: it detects the G-buffer's channels, builds a :class:`~gpgpu_fx.Pipeline`
 (depth -> positions -> normals -> SSAO -> composite as the file needs), and lets the
@@ -26,15 +26,15 @@ EPILOG = """examples:
   gpgpu-fx ssao gbuf.exr -o ao.png --position P --normal N --depth Z --radius 0.5
   gpgpu-fx ssao beachball.exr -o ao.exr --fov 40             # depth only: P, N derived
   gpgpu-fx ssao beachball.exr -o ao.exr --fov 40 --view left # one view of a stereo file
-  gpgpu-fx ssao shared_gbuffer.exr -o lit.exr --composite     # colour x (1 - AO)
+  gpgpu-fx ssao shared_gbuffer.exr -o lit.exr --composite     # colour x AO
   gpgpu-fx ssao shared_gbuffer.exr -o copy.exr --add-channel  # AO added to a copy
-  gpgpu-fx ssao shared_gbuffer.exr -o ao.exr --estimator article  # Mendez's sum, faster
-  gpgpu-fx ssao shared_gbuffer.exr -o ao.exr --param cutoff=2     # any ssao() parameter
+  gpgpu-fx ssao shared_gbuffer.exr -o ao.exr --param bias=0.1     # any ssao() parameter
 
 Channels are detected (Blender ViewLayer.Position/Normal/Depth, P/N/Z, position/normal/
 depth); flags override. With a depth channel, P/N are taken as world-space (the
 occlusion term only needs distances and angles); without one, as view-space (camera
-looking down +z, y down). AO out: 0 = open, 1 = fully occluded.
+looking down +z, y down; D3D, Unity, OpenGL and Blender axes are recognised). AO out:
+1 = open, 0 = fully occluded, as Cycles', Arnold's and RenderMan's AO passes.
 A stereo file (parts with a view, or a multiView layer) gives one AO part per view
 unless --view picks one. The output keeps the source part's data and display windows,
 view and metadata, and its pixel type (a half G-buffer gives half AO; -d changes it)."""
@@ -46,12 +46,10 @@ OPTIONS = {
     "radius": ("--radius", "occlusion radius in world units, the AO ray length"),
     "blur": ("--blur", "depth-aware bilateral blur radius in pixels (0 = none)"),
     "half_res": ("--half-res", "compute at half resolution, upsample"),
-    "estimator": ("--estimator", "slice: the article's samples integrated as GTAO horizon "
-                  "slices (closer to ray-traced AO); article: Mendez's per-sample sum"),
     "quality": ("--quality", "auto: cheapest setting within --error-budget (overrides "
                 "samples/blur/half-res)"),
     "error_budget": ("--error-budget", "RMSE budget of --quality auto"),
-    "seed": ("--seed", "random-texture seed"),
+    "seed": ("--seed", "noise pattern seed"),
 }
 TYPES = {"radius": positive_float, "error_budget": positive_float}
 
@@ -91,10 +89,10 @@ def _add_param_options(p: argparse.ArgumentParser) -> None:
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("ssao", help="screen-space ambient occlusion of a G-buffer EXR",
-                       description="Ambient occlusion from position/normal (or depth) channels, "
-                       "with the sample pattern of Mendez, 'A Simple and Practical Approach to "
-                       "SSAO', read as GTAO horizon slices (Jimenez et al. 2016) or summed as the "
-                       "article does; calibrated against ray-traced AO with ray length --radius.",
+                       description="Ambient occlusion from position/normal (or depth) channels: "
+                       "GTAO-style horizon slices (Jimenez et al. 2016) whose samples are occluders "
+                       "of estimated thickness, united in a visibility bitmask; calibrated against "
+                       "ray-traced AO with ray length --radius.",
                        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("input", metavar="GBUFFER", help="G-buffer image (multi-part EXR is fine)")
     add_output(p, help="output image: AO as one channel, the composite with --composite, or "
@@ -114,7 +112,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="any other ssao() parameter, value parsed as TOML (repeatable)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--composite", action="store_true",
-                   help="write colour x (1 - AO) (colour: ViewLayer.Combined or RGBA)")
+                   help="write colour x AO (colour: ViewLayer.Combined or RGBA)")
     g.add_argument("--add-channel", action="store_true",
                    help="write a copy of the input EXR with AO added (all parts and channels kept)")
     p.set_defaults(func=run)
