@@ -16,7 +16,7 @@ from . import BenchContext, BenchRecord, FailureSeries, register_bench
 @register_bench("grayscale")
 def bench_grayscale(ctx: BenchContext) -> list[BenchRecord]:
     rng = np.random.default_rng(1)
-    h, w = ctx.height, ctx.width
+    h, w = (360, 640) if ctx.quick else (ctx.height, ctx.width)  # --quick: a smoke run
     img = rng.integers(0, 256, (h, w, 4), dtype=np.uint8)
     imgf = img.astype(np.float32) / 255.0
     dev = get_device()
@@ -32,7 +32,7 @@ def bench_grayscale(ctx: BenchContext) -> list[BenchRecord]:
         calls[f"{method} f32 e2e"] = lambda m=method: grayscale(imgf, m)
     if cv2 is not None:
         calls["cv2"] = lambda: cv2.cvtColor(img, cv2.COLOR_RGBA2GRAY)
-    t = time_interleaved(calls, repeat=max(ctx.repeat, 9), device=dev)
+    t = time_interleaved(calls, repeat=3 if ctx.quick else max(ctx.repeat, 9), device=dev)
     rows: list[BenchRecord] = []
     for method in ("seed", "rec709", "rec601"):
         out = t[f"{method} u8 e2e"][2]
