@@ -73,8 +73,83 @@ float8 __attribute__((overloadable)) gfx_v8_gather(float8 src, const __global ch
 #define V8_GATHER(buf, ix) ((float8)((buf)[(ix).s0], (buf)[(ix).s1], (buf)[(ix).s2], (buf)[(ix).s3], \
                                      (buf)[(ix).s4], (buf)[(ix).s5], (buf)[(ix).s6], (buf)[(ix).s7]))
 #endif
+// the same gather with lanes off (m = 0) not read and 0 there, so the indices of those
+// lanes need no clamping
+#if defined(GFX_POCL) && defined(__AVX2__) && (!defined(GFX_TARGET_ARCH) || defined(GFX_TARGET_AVX2))
+#define V8_GATHER_IF(buf, ix, m) gfx_v8_gather((float8)(0.0f), (const __global char*)(buf), (ix), \
+                                               as_float8(m), 4)
+#else
+#define V8_GATHER_IF1_(buf, ix, m, c) ((m).c ? (buf)[(ix).c] : 0.0f)
+#define V8_GATHER_IF(buf, ix, m) ((float8)(V8_GATHER_IF1_(buf, ix, m, s0), V8_GATHER_IF1_(buf, ix, m, s1), \
+        V8_GATHER_IF1_(buf, ix, m, s2), V8_GATHER_IF1_(buf, ix, m, s3), V8_GATHER_IF1_(buf, ix, m, s4), \
+        V8_GATHER_IF1_(buf, ix, m, s5), V8_GATHER_IF1_(buf, ix, m, s6), V8_GATHER_IF1_(buf, ix, m, s7)))
+#endif
 // int8 lane numbers 0..7
 #define V8_LANES ((int8)(0, 1, 2, 3, 4, 5, 6, 7))
+// the largest of eight floats
+#define V8_HMAX(v) S_FMAX(S_FMAX(S_FMAX((v).s0, (v).s1), S_FMAX((v).s2, (v).s3)), \
+                          S_FMAX(S_FMAX((v).s4, (v).s5), S_FMAX((v).s6, (v).s7)))
+
+// Width-generic lanes for ssao_main: VL (a -D option, 8 or 16) pixels per work-item in
+// vf / vi / vu; the host picks 16 where the device's native float vector is 16 wide
+// (AVX-512), else 8 (docs/pocl.md#explicit-vectors). VN_* are the V8_* above at that
+// width; a 16-wide gather is two 8-wide ones (the AVX-512 gather intrinsics take a mask
+// type OpenCL C cannot name).
+#ifdef VL
+#if VL == 16
+typedef float16 vf;
+typedef int16 vi;
+typedef uint16 vu;
+#define CONVERT_VF convert_float16
+#define CONVERT_VI convert_int16
+#define AS_VF as_float16
+#define AS_VU as_uint16
+#define VN_LANES ((int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15))
+#define VN_HALVES(a, b) ((int16)((int8)(a), (int8)(b)))
+#define VN_GATHER(buf, ix) ((float16)(V8_GATHER(buf, (ix).lo), V8_GATHER(buf, (ix).hi)))
+#define VN_GATHER_IF(buf, ix, m) ((float16)(V8_GATHER_IF(buf, (ix).lo, (m).lo), \
+                                            V8_GATHER_IF(buf, (ix).hi, (m).hi)))
+#ifdef GFX_POCL
+float16 __attribute__((overloadable)) gfx_v16_sqrt(float16 x) __asm("llvm.sqrt.v16f32");
+float16 __attribute__((overloadable)) gfx_v16_floor(float16 x) __asm("llvm.floor.v16f32");
+float16 __attribute__((overloadable)) gfx_v16_fabs(float16 x) __asm("llvm.fabs.v16f32");
+float16 __attribute__((overloadable)) gfx_v16_rint(float16 x) __asm("llvm.rint.v16f32");
+uint16 __attribute__((overloadable)) gfx_v16_popcount(uint16 x) __asm("llvm.ctpop.v16i32");
+#define VN_SQRT(x) gfx_v16_sqrt(x)
+#define VN_FLOOR(x) gfx_v16_floor(x)
+#define VN_FABS(x) gfx_v16_fabs(x)
+#define VN_RINT(x) gfx_v16_rint(x)
+#define VN_POPCOUNT(x) gfx_v16_popcount(x)
+#endif
+#else
+typedef float8 vf;
+typedef int8 vi;
+typedef uint8 vu;
+#define CONVERT_VF convert_float8
+#define CONVERT_VI convert_int8
+#define AS_VF as_float8
+#define AS_VU as_uint8
+#define VN_LANES V8_LANES
+#define VN_HALVES(a, b) ((int8)(a))
+#define VN_GATHER(buf, ix) V8_GATHER(buf, ix)
+#define VN_GATHER_IF(buf, ix, m) V8_GATHER_IF(buf, ix, m)
+#ifdef GFX_POCL
+float8 __attribute__((overloadable)) gfx_v8_rint(float8 x) __asm("llvm.rint.v8f32");
+#define VN_SQRT(x) V8_SQRT(x)
+#define VN_FLOOR(x) V8_FLOOR(x)
+#define VN_FABS(x) V8_FABS(x)
+#define VN_RINT(x) gfx_v8_rint(x)
+#define VN_POPCOUNT(x) V8_POPCOUNT(x)
+#endif
+#endif
+#ifndef GFX_POCL
+#define VN_SQRT(x) sqrt(x)
+#define VN_FLOOR(x) floor(x)
+#define VN_FABS(x) fabs(x)
+#define VN_RINT(x) rint(x)
+#define VN_POPCOUNT(x) popcount(x)
+#endif
+#endif
 
 // GFX_TARGET_ARCH (a -D build option, e.g. -DGFX_TARGET_ARCH=znver3): compile the kernel
 // a macro marks with GFX_ARCH_ATTR for that CPU model's code generation and cost tables,

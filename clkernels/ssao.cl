@@ -25,7 +25,8 @@
 // / fy, 1), so a sample gathers 8 bytes (docs/pocl.md#gathers). The camera record and the
 // parameter record are small constant buffers (ssao_camera.h, ssao_records.h).
 //
-// ssao_main computes eight pixels of a row per work-item in float8 / int8 arithmetic
+// ssao_main computes eight pixels of a row per work-item in float8 / int8 arithmetic, or
+// sixteen in float16 / int16 where the device's native vector is that wide
 // (docs/pocl.md#explicit-vectors), so its speed does not depend on whether LLVM's loop
 // vectoriser takes the work-item loop on the host CPU model. The others are light
 // per-pixel kernels. Kernels run on 2D work-groups of a fixed size; the true image size
@@ -165,8 +166,8 @@ __kernel void ssao_back_thickness(__global const float* restrict back, int bch, 
 
 // atan(r), r in [0, 1], by a degree-7 odd polynomial (least squares with minimax weights,
 // |error| < 1e-4 rad, far below a sector)
-#define V8_ATAN_R(r_, out) {                                                               \
-        float8 r2_ = (r_) * (r_);                                                          \
+#define VN_ATAN_R(r_, out) {                                                               \
+        vf r2_ = (r_) * (r_);                                                              \
         out = (r_) * (0.99921418f + r2_ * (-0.32117884f + r2_ * (0.14627392f + r2_ * -0.03899287f))); \
     }
 // The angle th from V in [0, pi] of a direction at (x, y) = (along V, along the side >= 0)
@@ -175,116 +176,128 @@ __kernel void ssao_back_thickness(__global const float* restrict back, int bch, 
 // hnv y^2 / q2 - hls x y / q2 + hls th, q2 = x^2 + y^2 (hnv = nv / 2, hls = lsg / 2). One
 // division serves the ratio and 1 / q2. Past the tangent line (th > tht) W is the open
 // weight wt.
-#define V8_W(x_, y_, out) {                                                                \
-        float8 ax_ = V8_FABS(x_), mx_ = V8_MAX(ax_, y_), mn_ = V8_MIN(ax_, y_), th_;        \
-        float8 q2_ = (x_) * (x_) + (y_) * (y_);                                            \
-        float8 iq_ = 1.0f / (mx_ * q2_);                                                     \
-        V8_ATAN_R(mn_ * q2_ * iq_, th_)                                                     \
-        th_ = (y_) > ax_ ? 1.57079633f - th_ : th_;                                         \
-        th_ = (x_) < 0.0f ? 3.14159265f - th_ : th_;                                        \
-        float8 w_ = (hnv * (y_) - hls * (x_)) * ((y_) * mx_ * iq_) + hls * th_;            \
+#define VN_W(x_, y_, out) {                                                                \
+        vf ax_ = VN_FABS(x_), mx_ = V8_MAX(ax_, y_), mn_ = V8_MIN(ax_, y_), th_;           \
+        vf q2_ = (x_) * (x_) + (y_) * (y_);                                                \
+        vf iq_ = 1.0f / (mx_ * q2_);                                                       \
+        VN_ATAN_R(mn_ * q2_ * iq_, th_)                                                    \
+        th_ = (y_) > ax_ ? 1.57079633f - th_ : th_;                                        \
+        th_ = (x_) < 0.0f ? 3.14159265f - th_ : th_;                                       \
+        vf w_ = (hnv * (y_) - hls * (x_)) * ((y_) * mx_ * iq_) + hls * th_;                \
         out = th_ > tht ? wt : w_;                                                         \
     }
 
 #ifdef STEPS  // built with the options of gpgpu_fx.effects.ssao.main_options
+// The depth level a group of eight pixels reads (the level table's index): the largest
+// screen radius rmax of the group in pixels, at least 2^(MIP_Q + L) for level L.
+S_INLINE int depth_level(float rmax, int nlev) {
+    int L = ((as_int(rmax) >> 23) & 0xFF) - 127 - MIP_Q;
+    return L < 0 ? 0 : (L > nlev ? nlev : L);
+}
+
 // ssao_main: see the top of the file. cam: the camera record (level nstep: 1 full, 2 half
 // resolution); prm: the parameter record; lvl: the depth levels' pixel offsets, nlev of
-// them past level 0. Eight pixels per work-item: x = 8 get_global_id(0) + lane.
+// them past level 0. VL pixels per work-item (8 or 16, a -D option): x = VL
+// get_global_id(0) + lane; each group of eight of them reads one depth level, whatever VL.
 __kernel GFX_ARCH_ATTR void ssao_main(__global const float* restrict zt,
                                       __global const float* restrict nrm, int nch, int nsw,
                                       int nstep, __constant float* cam, __constant float* prm,
                                       int w, int h, __constant int* lvl, int nlev,
                                       __global float* restrict out) {
-    int y = get_global_id(1), x0 = 8 * get_global_id(0);
+    int y = get_global_id(1), x0 = VL * get_global_id(0);
     if (x0 >= w || y >= h) return;
     int row = y * w;
     if (!(cam[CAM_STATUS] > 0.0f)) {  // a failed camera fit: open
-        for (int k = 0; k < 8 && x0 + k < w; k++) out[row + x0 + k] = 1.0f;
+        for (int k = 0; k < VL && x0 + k < w; k++) out[row + x0 + k] = 1.0f;
         return;
     }
     int ci = nstep == 1 ? CAM_FULL : CAM_HALF;
     float fx = cam[ci], fy = cam[ci + 1], cx = cam[ci + 2], cy = cam[ci + 3];
     float ifx = 1.0f / fx, ify = 1.0f / fy;
-    int8 xi = x0 + V8_LANES;
-    int8 live = xi < w;
-    int8 xc = live ? xi : (int8)(w - 1);
-    float8 xf = convert_float8(xc);
+    vi xi = x0 + VN_LANES;
+    vi live = xi < w;
+    vi xc = live ? xi : (vi)(w - 1);
+    vf xf = CONVERT_VF(xc);
     float yf = (float)y;
-    float8 z = V8_GATHER(zt, 2 * (row + xc));
+    vf z = VN_GATHER(zt, 2 * (row + xc));
     // the pixel's normal from the caller's buffer, rotated to view space and normalised
-    int8 ns = nch * (y * nstep * nsw + xc * nstep);
-    float8 N0 = V8_GATHER(nrm, ns), N1 = V8_GATHER(nrm, ns + 1), N2 = V8_GATHER(nrm, ns + 2);
-    float8 n0 = cam[CAM_ROT] * N0 + cam[CAM_ROT + 1] * N1 + cam[CAM_ROT + 2] * N2;
-    float8 n1 = cam[CAM_ROT + 3] * N0 + cam[CAM_ROT + 4] * N1 + cam[CAM_ROT + 5] * N2;
-    float8 n2 = cam[CAM_ROT + 6] * N0 + cam[CAM_ROT + 7] * N1 + cam[CAM_ROT + 8] * N2;
-    float8 nn = n0 * n0 + n1 * n1 + n2 * n2;
+    vi ns = nch * (y * nstep * nsw + xc * nstep);
+    vf N0 = VN_GATHER(nrm, ns), N1 = VN_GATHER(nrm, ns + 1), N2 = VN_GATHER(nrm, ns + 2);
+    vf n0 = cam[CAM_ROT] * N0 + cam[CAM_ROT + 1] * N1 + cam[CAM_ROT + 2] * N2;
+    vf n1 = cam[CAM_ROT + 3] * N0 + cam[CAM_ROT + 4] * N1 + cam[CAM_ROT + 5] * N2;
+    vf n2 = cam[CAM_ROT + 6] * N0 + cam[CAM_ROT + 7] * N1 + cam[CAM_ROT + 8] * N2;
+    vf nn = n0 * n0 + n1 * n1 + n2 * n2;
     // foreground with a usable normal; the others compute on stand-in values, written as 1
-    int8 fg = live & (z > 0.0f) & (nn > 1e-12f) & (nn < 1e30f);
-    z = fg ? z : (float8)(1.0f);
-    float8 ninv = 1.0f / V8_SQRT(fg ? nn : (float8)(1.0f));
+    vi fg = live & (z > 0.0f) & (nn > 1e-12f) & (nn < 1e30f);
+    z = fg ? z : (vf)(1.0f);
+    vf ninv = 1.0f / VN_SQRT(fg ? nn : (vf)(1.0f));
     n0 *= ninv; n1 *= ninv; n2 *= ninv;
     // p = z (xi, yi, 1), xi = (x + 0.5 - cx) / fx; V = -p / |p|
     float ax = (0.5f - cx) * ifx, ay = (0.5f - cy) * ify;
-    float8 xi0 = xf * ifx + ax;
+    vf xi0 = xf * ifx + ax;
     float yi0 = yf * ify + ay;
-    float8 p0 = z * xi0, p1 = z * yi0;
-    float8 pli = -1.0f / V8_SQRT(z * z * (xi0 * xi0 + yi0 * yi0 + 1.0f));
-    float8 v0 = z * xi0 * pli, v1 = z * yi0 * pli, v2 = z * pli;
-    float8 nv = V8_MAX(n0 * v0 + n1 * v1 + n2 * v2, (float8)(0.0f));
+    vf p0 = z * xi0, p1 = z * yi0;
+    vf pli = -1.0f / VN_SQRT(z * z * (xi0 * xi0 + yi0 * yi0 + 1.0f));
+    vf v0 = z * xi0 * pli, v1 = z * yi0 * pli, v2 = z * pli;
+    vf nv = V8_MAX(n0 * v0 + n1 * v1 + n2 * v2, (vf)(0.0f));
     // noise: interleaved gradient noise of the pixel, twice (slice angle, step jitter)
-    float8 gxn = xf + prm[PRM_SEED_X];
+    vf gxn = xf + prm[PRM_SEED_X];
     float gyn = yf + prm[PRM_SEED_Y];
-    float8 r1 = 0.06711056f * gxn + 0.00583715f * gyn;
-    r1 = 52.9829189f * (r1 - V8_FLOOR(r1));
-    r1 -= V8_FLOOR(r1);
-    float8 r2 = 0.06711056f * (gxn + 5.588238f) + 0.00583715f * (gyn + 5.588238f);
-    r2 = 52.9829189f * (r2 - V8_FLOOR(r2));
-    r2 -= V8_FLOOR(r2);
+    vf r1 = 0.06711056f * gxn + 0.00583715f * gyn;
+    r1 = 52.9829189f * (r1 - VN_FLOOR(r1));
+    r1 -= VN_FLOOR(r1);
+    vf r2 = 0.06711056f * (gxn + 5.588238f) + 0.00583715f * (gyn + 5.588238f);
+    r2 = 52.9829189f * (r2 - VN_FLOOR(r2));
+    r2 -= VN_FLOOR(r2);
     // the slice's screen direction (cos phi, sin phi), phi = pi r1 = pi / 2 + th:
     // (-sin th, cos th), sin by its Taylor polynomial to th^9 on [-pi/2, pi/2]
-    float8 th = 3.14159265f * r1 - 1.57079633f, t2 = th * th;
-    float8 sth = th * (1.0f - t2 * (1.0f / 6.0f) * (1.0f - t2 * (1.0f / 20.0f) * (1.0f - t2 * (1.0f / 42.0f)
-                 * (1.0f - t2 * (1.0f / 72.0f)))));
-    sth = V8_CLAMP(sth, (float8)(-1.0f), (float8)(1.0f));
-    float8 sdx = -sth, sdy = V8_SQRT(1.0f - sth * sth);
+    vf th = 3.14159265f * r1 - 1.57079633f, t2 = th * th;
+    vf sth = th * (1.0f - t2 * (1.0f / 6.0f) * (1.0f - t2 * (1.0f / 20.0f) * (1.0f - t2 * (1.0f / 42.0f)
+             * (1.0f - t2 * (1.0f / 72.0f)))));
+    sth = V8_CLAMP(sth, (vf)(-1.0f), (vf)(1.0f));
+    vf sdx = -sth, sdy = VN_SQRT(1.0f - sth * sth);
     // the slice: e = (sdx / fx, sdy / fy, 0) is the screen direction's view-space
     // direction; the plane spanned by V and e, its axis a = e x V (|a|^2 = |e|^2 -
     // (e.V)^2 = |o|^2, o = e - (e.V) V the + side's direction); the projected normal has
     // L^2 = 1 - (n.a)^2 / |a|^2, L cos = n.V, L sin = n.o / |o| (sls, on the + side)
-    float8 se0 = sdx * ifx, se1 = sdy * ify;
-    float8 sev = se0 * v0 + se1 * v1;
-    float8 saa = se0 * se0 + se1 * se1 - sev * sev;
-    float8 sa0 = se1 * v2, sa1 = -se0 * v2, sa2 = se0 * v1 - se1 * v0;
-    float8 sna = n0 * sa0 + n1 * sa1 + n2 * sa2;
-    float8 son = se0 * n0 + se1 * n1 - sev * nv;
-    float8 irq2 = 1.0f / V8_MAX(saa - sna * sna, (float8)(1e-30f));  // 1 / (t.a), below
-    float8 iro = 1.0f / V8_SQRT(saa);
-    float8 ssn = V8_CLAMP(son * V8_SQRT(irq2), (float8)(-1.0f), (float8)(1.0f));  // sin of the normal's angle
-    float8 sls = son * iro;
+    vf se0 = sdx * ifx, se1 = sdy * ify;
+    vf sev = se0 * v0 + se1 * v1;
+    vf saa = se0 * se0 + se1 * se1 - sev * sev;
+    vf sa0 = se1 * v2, sa1 = -se0 * v2, sa2 = se0 * v1 - se1 * v0;
+    vf sna = n0 * sa0 + n1 * sa1 + n2 * sa2;
+    vf son = se0 * n0 + se1 * n1 - sev * nv;
+    vf irq2 = 1.0f / V8_MAX(saa - sna * sna, (vf)(1e-30f));  // 1 / (t.a), below
+    vf iro = 1.0f / VN_SQRT(saa);
+    vf ssn = V8_CLAMP(son * VN_SQRT(irq2), (vf)(-1.0f), (vf)(1.0f));  // sin of the normal's angle
+    vf sls = son * iro;
     // A sample's offset d = q - p goes into the slice plane along the tangent plane (pixel
     // rounding puts q off the plane; moving it along t = a - n (n.a) keeps a point of the
     // pixel's own tangent plane on the tangent line, so a plane stays open): d'' = d - t k,
     // k = (d.a) / (t.a), t.a = |a|^2 - (n.a)^2. In the plane d'' = dv V + sx o / |o| with
     // dv = d.V + (n.V)(n.a) k and sx = (d.e - (e.V)(d.V) + (n.a)(n.o) k) / |o| (the + side;
     // the - side is -sx): cv, ce0, ce1, cev, cs below fold the constants.
-    float8 c1 = sna * irq2, cv = nv * c1, cs = c1 * son * iro;
-    float8 ce0 = se0 * iro, ce1 = se1 * iro, cev = sev * iro;
+    vf c1 = sna * irq2, cv = nv * c1, cs = c1 * son * iro;
+    vf ce0 = se0 * iro, ce1 = se1 * iro, cev = sev * iro;
     // the screen radius, clamped so a pixel at z -> 0 samples a bounded footprint, and the
-    // one depth level the work-item's largest radius reads
+    // depth level of each group of eight pixels (from its largest radius); the level's
+    // size and grid step are per lane, the same across a group
     float rad = prm[PRM_RADIUS], max_px = prm[PRM_MAX_PX];
-    float8 radx = V8_MIN(rad * fx / z, (float8)(max_px));
-    float8 rady = V8_MIN(rad * fy / z, (float8)(max_px));
-    float8 rm = fg ? V8_MAX(radx, rady) : (float8)(0.0f);  // the stand-ins do not choose
-    float rmax = S_FMAX(S_FMAX(S_FMAX(rm.s0, rm.s1), S_FMAX(rm.s2, rm.s3)),
-                        S_FMAX(S_FMAX(rm.s4, rm.s5), S_FMAX(rm.s6, rm.s7)));
-    int L = ((as_int(rmax) >> 23) & 0xFF) - 127 - MIP_Q;
-    L = L < 0 ? 0 : (L > nlev ? nlev : L);
-    int lo = lvl[L], lw = (w + (1 << L) - 1) >> L, lh = (h + (1 << L) - 1) >> L;
-    float ls = (float)(1 << L), li = 1.0f / ls;
-    float8 rsx = radx * sdx * li, rsy = rady * sdy * li;  // offsets in level pixels
-    float8 xl = xf * li;
-    float yl = yf * li;
-    float lsx = ls * ifx, lsy = ls * ify;
+    vf radx = V8_MIN(rad * fx / z, (vf)(max_px));
+    vf rady = V8_MIN(rad * fy / z, (vf)(max_px));
+    vf rm = fg ? V8_MAX(radx, rady) : (vf)(0.0f);  // the stand-ins do not choose
+#if VL == 16
+    int La = depth_level(V8_HMAX(rm.lo), nlev), Lb = depth_level(V8_HMAX(rm.hi), nlev);
+#else
+    int La = depth_level(V8_HMAX(rm), nlev), Lb = La;
+#endif
+    vi L = VN_HALVES(La, Lb);
+    vi lo = VN_HALVES(lvl[La], lvl[Lb]);
+    vi step = (vi)(1) << L;
+    vi lw = (w + step - 1) >> L, lh = (h + step - 1) >> L;
+    vf ls = CONVERT_VF(step), li = 1.0f / ls;
+    vf rsx = radx * sdx * li, rsy = rady * sdy * li;  // offsets in level pixels
+    vf xl = xf * li + 0.5f, yl = yf * li + 0.5f;     // + 0.5: rounding to the nearest below
+    vf lsx = ls * ifx, lsy = ls * ify;
     float ray2 = prm[PRM_RAY2];
 #if BIAS
     float bias = prm[PRM_BIAS], bias2 = bias * bias * (bias > 0.0f ? 1.0f : -1.0f);
@@ -293,97 +306,96 @@ __kernel GFX_ARCH_ATTR void ssao_main(__global const float* restrict zt,
 #if SCALE
     float scl = prm[PRM_SCALE];
 #endif
-    float8 vis = 0.0f, opn = 0.0f;
+    vf vis = 0.0f, opn = 0.0f;
     for (int side = 0; side < 2; side++) {
         float g = side ? -1.0f : 1.0f;
-        float8 lsg = g * sls;  // L sin of the normal's angle to V, on this side
+        vf lsg = g * sls;  // L sin of the normal's angle to V, on this side
         // the tangent line: cosine -g sin, angle tht from V; W there is the open weight
-        float8 cst = -g * ssn, snt = V8_SQRT(V8_MAX(1.0f - cst * cst, (float8)(0.0f)));
-        float8 hnv = 0.5f * nv, hls = 0.5f * lsg, tht, wt = 1.0f;
-        V8_ATAN_R(V8_MIN(V8_FABS(cst), snt) / V8_MAX(V8_MAX(V8_FABS(cst), snt), (float8)(1e-30f)), tht)
-        tht = snt > V8_FABS(cst) ? 1.57079633f - tht : tht;
+        vf cst = -g * ssn, snt = VN_SQRT(V8_MAX(1.0f - cst * cst, (vf)(0.0f)));
+        vf hnv = 0.5f * nv, hls = 0.5f * lsg, tht, wt = 1.0f;
+        VN_ATAN_R(V8_MIN(VN_FABS(cst), snt) / V8_MAX(V8_MAX(VN_FABS(cst), snt), (vf)(1e-30f)), tht)
+        tht = snt > VN_FABS(cst) ? 1.57079633f - tht : tht;
         tht = cst < 0.0f ? 3.14159265f - tht : tht;
         wt = hnv * snt * snt + hls * (tht - snt * cst);
-        float8 iw = wt > 0.0f ? (float)SECTORS / wt : (float8)(0.0f);  // W to sectors
-        float8 ge0 = g * ce0, ge1 = g * ce1, gev = g * cev, gs = g * cs;
-        uint8 mask = 0;
+        vf iw = wt > 0.0f ? (float)SECTORS / wt : (vf)(0.0f);  // W to sectors
+        vf ge0 = g * ce0, ge1 = g * ce1, gev = g * cev, gs = g * cs;
+        vu mask = 0;
         // unrolled: each step's constants fold, and the gathers of several steps are in
         // flight at once
 #pragma unroll
         for (int j = 0; j < STEPS; j++) {
-            float8 u = ((float)j + r2) * (1.0f / (float)STEPS);
-            float8 t = g * u * ((1.0f - spc) + spc * u);
+            vf u = ((float)j + r2) * (1.0f / (float)STEPS);
+            vf t = g * u * ((1.0f - spc) + spc * u);
             // the sample: the nearest point of the level's grid (level 0: the nearest
-            // pixel), kept in float to spare conversions; its depth and thickness; d = q - p
+            // pixel), kept in float to spare conversions; its depth and thickness (lanes
+            // off screen gather nothing: their depth 0 fails the test below); d = q - p
             // as (qz - z) uq + z (uq - up), the pixel offset exact (a sample on the pixel
             // itself is d = 0, whatever the compiler contracts), since the difference of two
             // far, nearly equal positions loses every digit otherwise
-            float8 gx = V8_FLOOR(xl + t * rsx + 0.5f), gy = V8_FLOOR(yl + t * rsy + 0.5f);
-            int8 qx = convert_int8(gx), qy = convert_int8(gy);
-            int8 inside = (qx >= 0) & (qx < lw) & (qy >= 0) & (qy < lh);
-            int8 qi = lo + V8_CLAMP(qy, (int8)(0), (int8)(lh - 1)) * lw
-                    + V8_CLAMP(qx, (int8)(0), (int8)(lw - 1));
-            float8 qz = V8_GATHER(zt, 2 * qi), tq = V8_GATHER(zt, 2 * qi + 1);
-            float8 dz = qz - z;
-            float8 d0 = dz * (gx * lsx + ax) + z * ((gx * ls - xf) * ifx);
-            float8 d1 = dz * (gy * lsy + ay) + z * ((gy * ls - yf) * ify);
-            float8 l2 = d0 * d0 + d1 * d1 + dz * dz;
-            float8 da = d0 * sa0 + d1 * sa1 + dz * sa2;
-            float8 dvv = d0 * v0 + d1 * v1 + dz * v2;
-            float8 dv = dvv + cv * da;
-            float8 sx = d0 * ge0 + d1 * ge1 - gev * dvv + gs * da;
-            float8 q2 = dv * dv + sx * sx;
-            // on screen, in front, not rounded far out of the plane or to the other side (a
-            // sample below the tangent plane hides nothing: its sectors are past the
-            // tangent line)
-            int8 ok = inside & (qz > 0.0f) & (q2 > 0.25f * l2) & (sx > 0.0f);
+            vf gx = VN_FLOOR(xl + t * rsx), gy = VN_FLOOR(yl + t * rsy);
+            vi qx = CONVERT_VI(gx), qy = CONVERT_VI(gy);
+            vi inside = (qx >= 0) & (qx < lw) & (qy >= 0) & (qy < lh);
+            vi qi = 2 * (lo + qy * lw + qx);
+            vf qz = VN_GATHER_IF(zt, qi, inside), tq = VN_GATHER_IF(zt, qi + 1, inside);
+            vf dz = qz - z;
+            vf d0 = dz * (gx * lsx + ax) + z * ((gx * ls - xf) * ifx);
+            vf d1 = dz * (gy * lsy + ay) + z * ((gy * ls - yf) * ify);
+            vf l2 = d0 * d0 + d1 * d1 + dz * dz;
+            vf da = d0 * sa0 + d1 * sa1 + dz * sa2;
+            vf dvv = d0 * v0 + d1 * v1 + dz * v2;
+            vf dv = dvv + cv * da;
+            vf sx = d0 * ge0 + d1 * ge1 - gev * dvv + gs * da;
+            vf q2 = dv * dv + sx * sx;
+            // on screen and in front (qz > 0), not rounded far out of the plane or to the
+            // other side (a sample below the tangent plane hides nothing: its sectors are
+            // past the tangent line)
+            vi ok = (qz > 0.0f) & (q2 > 0.25f * l2) & (sx > 0.0f);
 #if BIAS
             // above the article's bias: the sine of the elevation over the tangent plane
             // is n.d / |d''|
-            float8 dn = d0 * n0 + d1 * n1 + dz * n2;
-            ok &= dn * V8_FABS(dn) > bias2 * q2;
+            vf dn = d0 * n0 + d1 * n1 + dz * n2;
+            ok &= dn * VN_FABS(dn) > bias2 * q2;
 #endif
             // the slab from q to q - T V, (dv - s, sx) for s in [0, T] in the plane, cut to
             // the ray length: s in [s0, s1], dv -+ sqrt(R^2 - sx^2) (an occluder whose
             // visible surface is out of reach may still reach in behind it)
 #if SCALE
-            float8 te = tq / (1.0f + scl * V8_SQRT(q2));
+            vf te = tq / (1.0f + scl * VN_SQRT(q2));
 #else
-            float8 te = tq;
+            vf te = tq;
 #endif
-            float8 rr = ray2 - sx * sx;
-            float8 sr = V8_SQRT(V8_MAX(rr, (float8)(0.0f)));
-            float8 s0 = V8_MAX(dv - sr, (float8)(0.0f)), s1 = V8_MIN(dv + sr, te);
+            vf rr = ray2 - sx * sx;
+            vf sr = VN_SQRT(V8_MAX(rr, (vf)(0.0f)));
+            vf s0 = V8_MAX(dv - sr, (vf)(0.0f)), s1 = V8_MIN(dv + sr, te);
             ok &= (rr > 0.0f) & (s1 > s0);
-            float8 wf, wb;
-            V8_W(dv - s0, sx, wf)
-            V8_W(dv - s1, sx, wb)
+            vf wf, wb;
+            VN_W(dv - s0, sx, wf)
+            VN_W(dv - s1, sx, wb)
             // sectors [round(W(front) S / W(tangent)), round(W(back) S / W(tangent))),
-            // S = SECTORS (at most the 32 bits of a uint)
-            int8 bl = convert_int8(V8_CLAMP(wf * iw, (float8)(0.0f), (float8)((float)SECTORS)) + 0.5f);
-            int8 bh = convert_int8(V8_CLAMP(wb * iw, (float8)(0.0f), (float8)((float)SECTORS)) + 0.5f);
-            uint8 ml = bl >= 32 ? (uint8)(0xFFFFFFFFu) : ((uint8)(1u) << as_uint8(bl)) - 1u;
-            uint8 mh = bh >= 32 ? (uint8)(0xFFFFFFFFu) : ((uint8)(1u) << as_uint8(bh)) - 1u;
-            mask |= as_uint8(ok) & mh & ~ml;
+            // S = SECTORS (at most the 32 bits of a uint); W is at most W(tangent), so
+            // the sector is at most S
+            vi bl = CONVERT_VI(VN_RINT(V8_MAX(wf * iw, (vf)(0.0f))));
+            vi bh = CONVERT_VI(VN_RINT(V8_MAX(wb * iw, (vf)(0.0f))));
+            vu ml = bl >= 32 ? (vu)(0xFFFFFFFFu) : ((vu)(1u) << AS_VU(bl)) - 1u;
+            vu mh = bh >= 32 ? (vu)(0xFFFFFFFFu) : ((vu)(1u) << AS_VU(bh)) - 1u;
+            mask |= AS_VU(ok) & mh & ~ml;
         }
-        vis += wt * (1.0f - convert_float8(V8_POPCOUNT(mask)) * (1.0f / (float)SECTORS));
+        vis += wt * (1.0f - CONVERT_VF(VN_POPCOUNT(mask)) * (1.0f / (float)SECTORS));
         opn += wt;
     }
     // occlusion v = 1 - visible / open, the article's intensity, the tone curve
     // v + k v (1 - v) (monotone for |k| <= 1: the role of the final power of HBAO+ and
     // XeGTAO without a pow() call), out as AO = 1 - v
-    float8 v = opn > 0.0f ? 1.0f - vis / opn : (float8)(0.0f);
-    v = V8_CLAMP(v * prm[PRM_INTENSITY], (float8)(0.0f), (float8)(1.0f));
+    vf v = opn > 0.0f ? 1.0f - vis / opn : (vf)(0.0f);
+    v = V8_CLAMP(v * prm[PRM_INTENSITY], (vf)(0.0f), (vf)(1.0f));
     v += prm[PRM_CONTRAST] * v * (1.0f - v);
-    float8 ao = fg ? 1.0f - v : (float8)(1.0f);
-    out[row + x0] = ao.s0;
-    if (x0 + 8 <= w) {
-        out[row + x0 + 1] = ao.s1; out[row + x0 + 2] = ao.s2; out[row + x0 + 3] = ao.s3;
-        out[row + x0 + 4] = ao.s4; out[row + x0 + 5] = ao.s5; out[row + x0 + 6] = ao.s6;
-        out[row + x0 + 7] = ao.s7;
+    vf ao = fg ? 1.0f - v : (vf)(1.0f);
+    const float* a = (const float*)&ao;
+    if (x0 + VL <= w) {
+#pragma unroll
+        for (int k = 0; k < VL; k++) out[row + x0 + k] = a[k];
     } else {
-        float a[8] = {ao.s0, ao.s1, ao.s2, ao.s3, ao.s4, ao.s5, ao.s6, ao.s7};
-        for (int k = 1; k < 8 && x0 + k < w; k++) out[row + x0 + k] = a[k];
+        for (int k = 0; k < VL && x0 + k < w; k++) out[row + x0 + k] = a[k];
     }
 }
 #endif

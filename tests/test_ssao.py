@@ -187,6 +187,18 @@ def test_depth_levels_keep_accuracy():
     assert abs(correlation(a, truth, m) - correlation(b, truth, m)) < 0.01
 
 
+@pytest.mark.parametrize("kw", [dict(radius=3.0), dict(radius=0.5, samples=8, half_res=True),
+                                dict(radius=1.0, bias=0.1, scale=0.5)])
+def test_eight_and_sixteen_lanes_give_the_same_ao(kw):
+    # ssao_main computes 8 or 16 pixels per work-item (the device's native width); each
+    # group of eight reads its own depth level, so the output does not depend on the width
+    sc = g.box(203, 97)  # a width that is no multiple of either
+    a8, a16 = (fx.ssao_tuned(sc.position, sc.normal, fx.tuning(kw.get("samples", 16)).replace(lanes=n),
+                             blur=0, **kw) for n in (8, 16))
+    assert (a8 < 0.99).mean() > 0.05  # the scene is occluded
+    np.testing.assert_array_equal(a8, a16)
+
+
 def test_bias_and_scale_only_lessen_occlusion(scenes):
     sc = scenes["box"]
     a0 = fx.ssao(sc.position, sc.normal, radius=1.0, blur=0)

@@ -70,6 +70,7 @@ class Tuning:
     max_radius: float = 0.5    # screen radius clamp, a fraction of the larger image side
     far: float = FAR_DEFAULT   # depth beyond this is background
     mips: bool = True          # far samples read decimated depth levels
+    lanes: int = 0             # pixels per work-item of ssao_main, 8 or 16; 0: the device's
     build_flags: str = ""      # extra build options of ssao_main (benchmarks)
 
     FITTED = ("intensity", "contrast", "radius_mult", "spacing", "thick_k", "thick_min",
@@ -193,11 +194,22 @@ def base_options() -> str:
     return f"-DSOLID={SOLID:g}f"
 
 
-def main_options(steps: int, tun: Tuning, scale: bool, bias: bool) -> str:
-    """Build options of ssao_main: the shared constants; the step count; SCALE and BIAS,
-    whether the article's scale and bias act (each costs a few operations per sample)."""
-    return (f"{base_options()} -DSTEPS={steps} -DMIP_Q={MIP_Q} -DMAX_LEVELS={MAX_LEVELS} "
-            f"-DSECTORS={SECTORS} -DSCALE={int(scale)} -DBIAS={int(bias)} {tun.build_flags}").strip()
+def main_lanes(dev: Device, tun: Tuning) -> int:
+    """Pixels per work-item of ssao_main: the tuning's ``lanes`` if set, else 16 on a PoCL
+    device whose native float vector is 16 wide (AVX-512) and 8 elsewhere
+    (docs/pocl.md#explicit-vectors)."""
+    if tun.lanes:
+        return tun.lanes
+    return 16 if dev.is_pocl and dev.cl_device.native_vector_width_float >= 16 else LANES
+
+
+def main_options(steps: int, tun: Tuning, scale: bool, bias: bool, lanes: int = LANES) -> str:
+    """Build options of ssao_main: the shared constants; the step count; the pixels per
+    work-item; SCALE and BIAS, whether the article's scale and bias act (each costs a few
+    operations per sample)."""
+    return (f"{base_options()} -DSTEPS={steps} -DVL={lanes} -DMIP_Q={MIP_Q} "
+            f"-DMAX_LEVELS={MAX_LEVELS} -DSECTORS={SECTORS} -DSCALE={int(scale)} "
+            f"-DBIAS={int(bias)} {tun.build_flags}").strip()
 
 
 def param_record(tun: Tuning, radius: float, max_px: float, seed: int, intensity: float,
@@ -236,6 +248,8 @@ def _check_tuning(tun: Tuning) -> None:
         raise UsageError(f"ssao: contrast must be in [-1, 1], got {tun.contrast}")
     if not 0 <= tun.spacing <= 1:
         raise UsageError(f"ssao: spacing must be in [0, 1], got {tun.spacing}")
+    if tun.lanes not in (0, 8, 16):
+        raise UsageError(f"ssao: lanes must be 0, 8 or 16, got {tun.lanes}")
     if not 0 < tun.thick_min <= tun.thick_max or not tun.thick_k > 0 or not tun.flat_radius > 0:
         raise UsageError("ssao: thickness needs 0 < thick_min <= thick_max, thick_k > 0 and "
                          "flat_radius > 0")
@@ -464,8 +478,9 @@ def ssao_tuned(position, normal, tun: Tuning, *, samples: int = 16, radius: floa
     out = io.output((h, w), np.float32)
     direct = not half_res and not blur
     ao = out if direct else DeviceImage.empty((lvl.h, lvl.w), np.float32, dev)
-    k = dev.kernel("ssao.cl", "ssao_main", main_options(samples // 2, tun, scale > 0, bias != 0))
-    dev.launch(k, (-(-lvl.w // LANES), lvl.h), LOCAL, lvl.zt.buffer, nrm.buffer,
+    lanes = main_lanes(dev, tun)
+    k = dev.kernel("ssao.cl", "ssao_main", main_options(samples // 2, tun, scale > 0, bias != 0, lanes))
+    dev.launch(k, (-(-lvl.w // lanes), lvl.h), LOCAL, lvl.zt.buffer, nrm.buffer,
                np.int32(nrm.channels), np.int32(w), np.int32(step), cam, prm, np.int32(lvl.w),
                np.int32(lvl.h), _levels_buffer(dev, lvl.levels), np.int32(lvl.nlev), ao.buffer,
                label="ssao_main")
