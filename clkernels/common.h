@@ -142,6 +142,20 @@ float8 __attribute__((overloadable)) gfx_v8_rint(float8 x) __asm("llvm.rint.v8f3
 #define VN_POPCOUNT(x) V8_POPCOUNT(x)
 #endif
 #endif
+// VL consecutive floats from p, at any alignment, and the store of vf v there: an
+// under-aligned vector type on PoCL (vloadn / vstoren are library calls there), vloadn /
+// vstoren elsewhere
+#ifdef GFX_POCL
+typedef float gfx_vf_unaligned __attribute__((ext_vector_type(VL), aligned(4)));
+#define VN_LOADU(p) ((vf)(*(const __global gfx_vf_unaligned*)(p)))
+#define VN_STOREU(p, v) (*(__global gfx_vf_unaligned*)(p) = (v))
+#elif VL == 16
+#define VN_LOADU(p) vload16(0, p)
+#define VN_STOREU(p, v) vstore16(v, 0, p)
+#else
+#define VN_LOADU(p) vload8(0, p)
+#define VN_STOREU(p, v) vstore8(v, 0, p)
+#endif
 #ifndef GFX_POCL
 #define VN_SQRT(x) sqrt(x)
 #define VN_FLOOR(x) floor(x)

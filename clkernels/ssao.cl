@@ -412,34 +412,76 @@ S_INLINE float depth_weight(float zq, float zp, float kz) {
 // One pass of a separable depth-aware bilateral blur, horizontal (ssao_blur_h) or
 // vertical (ssao_blur_v): spatial weight 1 - (k / (BLUR_R + 1))^2 times depth_weight;
 // background neither receives nor gives (AO 1). BLUR_R (the radius) is a build option so
-// the tap loop unrolls; zt: the float2 (z, T) layout. Each work-item walks a run of
-// `chunk` pixels of one row (docs/pocl.md#chunks: the pixel loop is the innermost loop
-// once the taps are unrolled).
-#ifdef BLUR_R  // built with -DBLUR_R=radius
-#define BLUR_KERNEL(name, TAP)                                                            \
-__kernel void name(__global const float* restrict src, __global const float* restrict zt,  \
-                   int w, int h, int chunk, float inv_sz, __global float* restrict dst) { \
-    int y = get_global_id(1), x0 = get_global_id(0) * chunk;                              \
-    if (y >= h || x0 >= w) return;                                                        \
-    int x1 = x0 + chunk < w ? x0 + chunk : w;                                             \
-    for (int x = x0; x < x1; x++) {                                                       \
-        int i = y * w + x;                                                                \
-        float zp = zt[2 * i];                                                             \
-        float kz = inv_sz / zp;                                                           \
-        float sum = 0.0f, wsum = 0.0f;                                                    \
-        _Pragma("unroll")                                                                 \
-        for (int k = -BLUR_R; k <= BLUR_R; k++) {                                         \
-            int q = TAP;                                                                  \
-            float kr = (float)k * (1.0f / (float)(BLUR_R + 1));                           \
-            float wt = (1.0f - kr * kr) * depth_weight(zt[2 * q], zp, kz);                \
-            sum += wt * src[q];                                                           \
-            wsum += wt;                                                                   \
-        }                                                                                 \
-        dst[i] = (zp > 0.0f) ? sum / wsum : 1.0f; /* wsum >= 1 on foreground */          \
-    }                                                                                     \
+// the tap loop unrolls; zt: the float2 (z, T) layout. VL pixels of a row per work-item (a
+// -D option, as ssao_main) in explicit vectors (docs/pocl.md#explicit-vectors): away from
+// the image's edges every tap is a run of VL consecutive pixels, read with plain vector
+// loads (the depths as the even elements of the (z, T) run); near the edges the taps
+// gather at clamped pixel indices.
+#ifdef BLUR_R  // built with -DBLUR_R=radius -DVL=lanes
+// the depths of VL consecutive pixels from pixel i of the (z, T) layout
+#define VN_Z_RUN(zt, i) ((vf)(VN_LOADU((zt) + 2 * (i)).even, VN_LOADU((zt) + 2 * (i) + VL).even))
+// one tap: its AO values a_ and depths zq_ (vf) added with their weights
+#define BLUR_TAP(k, a_, zq_) {                                                             \
+        float kr_ = (float)(k) * (1.0f / (float)(BLUR_R + 1));                             \
+        vf t_ = ((zq_) - zp) * kz, dw_ = 1.0f - t_ * t_;                                   \
+        vf wt_ = (((zq_) > 0.0f) & (dw_ > 0.0f)) ? (1.0f - kr_ * kr_) * dw_ : (vf)(0.0f);  \
+        sum += wt_ * (a_);                                                                 \
+        wsum += wt_;                                                                       \
+    }
+// the end of a blur pass: foreground gets the weighted mean (wsum >= 1 there), background 1
+#define BLUR_STORE(fast)                                                                   \
+    vf res = (zp > 0.0f) ? sum / wsum : (vf)(1.0f);                                        \
+    if (fast) {                                                                            \
+        VN_STOREU(dst + i0, res);                                                          \
+    } else {                                                                               \
+        const float* r_ = (const float*)&res;                                              \
+        for (int k = 0; k < VL && x0 + k < w; k++) dst[i0 + k] = r_[k];                    \
+    }
+
+__kernel void ssao_blur_h(__global const float* restrict src, __global const float* restrict zt,
+                          int w, int h, float inv_sz, __global float* restrict dst) {
+    int y = get_global_id(1), x0 = VL * get_global_id(0);
+    if (y >= h || x0 >= w) return;
+    int i0 = y * w + x0, row = y * w;
+    vi xc = V8_MIN(x0 + VN_LANES, (vi)(w - 1));
+    int fast = x0 >= BLUR_R && x0 + VL + BLUR_R <= w;
+    vf zp = fast ? VN_Z_RUN(zt, i0) : VN_GATHER(zt, 2 * (row + xc));
+    vf kz = inv_sz / zp;
+    vf sum = 0.0f, wsum = 0.0f;
+    if (fast) {
+#pragma unroll
+        for (int k = -BLUR_R; k <= BLUR_R; k++) BLUR_TAP(k, VN_LOADU(src + i0 + k), VN_Z_RUN(zt, i0 + k))
+    } else {
+#pragma unroll
+        for (int k = -BLUR_R; k <= BLUR_R; k++) {
+            vi q = row + V8_CLAMP(xc + k, (vi)(0), (vi)(w - 1));
+            BLUR_TAP(k, VN_GATHER(src, q), VN_GATHER(zt, 2 * q))
+        }
+    }
+    BLUR_STORE(x0 + VL <= w)
 }
-BLUR_KERNEL(ssao_blur_h, y * w + S_CLAMPI(x + k, 0, w - 1))
-BLUR_KERNEL(ssao_blur_v, S_CLAMPI(y + k, 0, h - 1) * w + x)
+
+__kernel void ssao_blur_v(__global const float* restrict src, __global const float* restrict zt,
+                          int w, int h, float inv_sz, __global float* restrict dst) {
+    int y = get_global_id(1), x0 = VL * get_global_id(0);
+    if (y >= h || x0 >= w) return;
+    int i0 = y * w + x0;
+    vi xc = V8_MIN(x0 + VN_LANES, (vi)(w - 1));
+    int fast = x0 + VL <= w;
+    vf zp = fast ? VN_Z_RUN(zt, i0) : VN_GATHER(zt, 2 * (y * w + xc));
+    vf kz = inv_sz / zp;
+    vf sum = 0.0f, wsum = 0.0f;
+#pragma unroll
+    for (int k = -BLUR_R; k <= BLUR_R; k++) {
+        int qrow = S_CLAMPI(y + k, 0, h - 1) * w;
+        if (fast) {
+            BLUR_TAP(k, VN_LOADU(src + qrow + x0), VN_Z_RUN(zt, qrow + x0))
+        } else {
+            BLUR_TAP(k, VN_GATHER(src, qrow + xc), VN_GATHER(zt, 2 * (qrow + xc)))
+        }
+    }
+    BLUR_STORE(fast)
+}
 #endif
 
 // Depth-aware upsampling of half-resolution AO: bilinear weights of the 4 nearest low-res

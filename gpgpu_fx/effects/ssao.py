@@ -42,7 +42,6 @@ from .._ssao_shared import (DEPTH_SIGMA, FAR_DEFAULT, LANES, MAX_LEVELS, MAX_STE
 from .camera import background, check_camera, fit_camera_device, header_constants
 from .gbuffer import LOCAL, check_float, float32_input
 
-BLUR_CHUNK, BLUR_LOCAL = 64, (1, 16)  # blur: each work-item a 64-pixel run of a row
 AUTO_PIXELS = 1 << 17  # quality="auto" probes a copy of about this many pixels
 TUNING_FILE = "ssao_tuning.json"
 
@@ -493,12 +492,9 @@ def ssao_tuned(position, normal, tun: Tuning, *, samples: int = 16, radius: floa
         ao = target
     if blur:
         tmp = DeviceImage.empty((h, w), np.float32, dev)
-        opt = f"{base_options()} -DBLUR_R={blur}"
-        grid = (-(-w // BLUR_CHUNK), h)
-        dev.launch(dev.kernel("ssao.cl", "ssao_blur_h", opt), grid, BLUR_LOCAL, ao.buffer,
-                   full.zt.buffer, np.int32(w), np.int32(h), np.int32(BLUR_CHUNK), inv_sz,
-                   tmp.buffer, label="ssao_blur_h")
-        dev.launch(dev.kernel("ssao.cl", "ssao_blur_v", opt), grid, BLUR_LOCAL, tmp.buffer,
-                   full.zt.buffer, np.int32(w), np.int32(h), np.int32(BLUR_CHUNK), inv_sz,
-                   out.buffer, label="ssao_blur_v")
+        opt = f"{base_options()} -DBLUR_R={blur} -DVL={lanes}"
+        grid = (-(-w // lanes), h)
+        for name, a, b in (("ssao_blur_h", ao, tmp), ("ssao_blur_v", tmp, out)):
+            dev.launch(dev.kernel("ssao.cl", name, opt), grid, LOCAL, a.buffer, full.zt.buffer,
+                       np.int32(w), np.int32(h), inv_sz, b.buffer, label=name)
     return io.result(out)
