@@ -259,12 +259,27 @@ GFX_INLINE float feature_of(float2 f, uint h1, int fsel) {
     }
 #endif
 
+// What every search needs of the cell lattice, filled by the host field by field
+// (gpgpu_fx/effects/cellular.py, CELL_FIELDS): cells per axis (ncz = 1 in 2D), the seed's
+// hash, the jitter and the feature points' offset range, the feature to return.
+typedef struct {
+    int ncx, ncy, ncz;
+    uint seedh;
+    float jit, omin, omax;
+    int fsel;
+} CellParams;
+#define CELL_FIELDS(C) \
+    const int ncx = C.ncx, ncy = C.ncy, ncz = C.ncz, fsel = C.fsel; \
+    const uint seedh = C.seedh; \
+    const float jit = C.jit, omin = C.omin, omax = C.omax; \
+    (void)ncz
+
 // Grid samples: pixel (j, i) of a W x H texture. Work-item (seg, j) covers columns
 // [seg * chunk, min(W, (seg + 1) * chunk)) of row j. scratch: 1 float per pixel (exact).
 #define WRAP_MOD_SAMPLE(x, n) WRAP_NEAR(x, n)
 __kernel void cellular_grid(__global float* restrict out, __global float* restrict scratch_all,
-                            int w, int h, int chunk, int ncx, int ncy, float sx, float sy,
-                            uint seedh, float jit, float omin, float omax, int fsel) {
+                            int w, int h, int chunk, float sx, float sy, CellParams C) {
+    CELL_FIELDS(C);
     int j = get_global_id(1);
     int s = get_global_id(0) * chunk;
     if (j >= h || s >= w) return;
@@ -280,13 +295,13 @@ __kernel void cellular_grid(__global float* restrict out, __global float* restri
 
 // Arbitrary samples: n (x, y) pairs in cell units (for tests and point queries).
 // Tileable: any position wraps exactly; otherwise cells are unbounded integers. ncz is
-// unused (the 3D kernel's argument list, so the host launches both alike).
+// unused here (the 3D kernel takes the same record, so the host launches both alike).
 #define WRAP_MOD_SAMPLE(x, n) WRAP_MOD(x, n)
 __kernel void cellular_points_eval(__global const float* restrict pos,
                                    __global float* restrict out,
-                                   __global float* restrict scratch, int n, int chunk, int ncx,
-                                   int ncy, int ncz, uint seedh, float jit, float omin,
-                                   float omax, int fsel) {
+                                   __global float* restrict scratch, int n, int chunk,
+                                   CellParams C) {
+    CELL_FIELDS(C);
     int s = get_global_id(0) * chunk;
     if (s >= n) return;
     int e = MINI(s + chunk, n);
@@ -448,9 +463,9 @@ GFX_INLINE float2 search3_shells(float2 f, int ci, int cj, int ck, float fx, flo
 // n samples (x, y, z) in cell units; scratch: 1 float per sample (exact search).
 __kernel void cellular3_points_eval(__global const float* restrict pos,
                                     __global float* restrict out,
-                                    __global float* restrict scratch, int n, int chunk, int ncx,
-                                    int ncy, int ncz, uint seedh, float jit, float omin,
-                                    float omax, int fsel) {
+                                    __global float* restrict scratch, int n, int chunk,
+                                    CellParams C) {
+    CELL_FIELDS(C);
     int s = get_global_id(0) * chunk;
     if (s >= n) return;
     int e = MINI(s + chunk, n);

@@ -301,6 +301,24 @@ typedef struct {
 // (clz is a library call on PoCL)
 #define FIRST_BYTE(m) ((int)(((((m) & (~(m) + 1ul)) - 1ul) & 0x0101010101010101ul) * 0x0101010101010101ul >> 56))
 
+// One weights pass (a direction over the image): which lines, their strides in the flag
+// and luma planes and in the weights plane, which flag bits step and cross, and the search
+// settings. The host fills it field by field (gpgpu_fx/effects/mlaa.py, PASS_FIELDS).
+typedef struct {
+    int n, nl;                     // pixels per edge line, edge lines
+    int along, across;             // flag-plane strides along and across a line
+    int lalong, lacross;           // luma-plane strides
+    int oalong, oacross;           // weights-plane strides
+    int ostride, onext, oprev;     // weights bytes: per pixel, from the next / previous side
+    uint prim, cross;              // the flag bit of this pass's edges, of the crossing ones
+    int maxs, refine, thr;         // search length, luma refinement, X-junction luma threshold
+} MlaaPass;
+#define MLAA_PASS_FIELDS(P) \
+    const int n = P.n, nl = P.nl, along = P.along, across = P.across, lalong = P.lalong, \
+              lacross = P.lacross, oalong = P.oalong, oacross = P.oacross, ostride = P.ostride, \
+              onext = P.onext, oprev = P.oprev, maxs = P.maxs, refine = P.refine, thr = P.thr; \
+    const uint prim = P.prim, cross = P.cross
+
 GFX_INLINE int scan_next(__global const uchar* restrict fl, int n, int nl, int along, int across,
                          uint prim, uint cross, int line, int p, int fit, ScanWord* w) {
     if (along == 1) {
@@ -372,11 +390,8 @@ GFX_INLINE int scan_next(__global const uchar* restrict fl, int n, int nl, int a
 // `cross` the bit of the crossing ones. `maxs`: a pixel sees crossing edges at most maxs
 // pixels away; a longer run looks straight to it (the maximum search length).
 __kernel void mlaa_weights(__global const uchar* restrict fl, __global const uchar* restrict lu,
-                           __global uchar* restrict wts,
-                           int n, int nl, int along, int across, int lalong, int lacross,
-                           int oalong, int oacross,
-                           int ostride, int onext, int oprev,
-                           uint prim, uint cross, int maxs, int refine) {
+                           __global uchar* restrict wts, MlaaPass P) {
+    MLAA_PASS_FIELDS(P);
     int line = get_global_id(0);
     GFX_GUARD(line, nl - 1);
     int base = line * across, nbase = base + across;
@@ -521,11 +536,8 @@ GFX_INLINE float fit_lh(float gl, float gr, float al, float ar, float il, float 
 }
 
 __kernel void mlaa_weights_fit(__global const uchar* restrict fl, __global const uchar* restrict lu,
-                               __global uchar* restrict wts,
-                               int n, int nl, int along, int across, int lalong, int lacross,
-                               int oalong, int oacross,
-                               int ostride, int onext, int oprev,
-                               uint prim, uint cross, int maxs, int refine, int thr) {
+                               __global uchar* restrict wts, MlaaPass P) {
+    MLAA_PASS_FIELDS(P);
     int line = get_global_id(0);
     GFX_GUARD(line, nl - 1);
     int base = line * across;

@@ -126,10 +126,15 @@ def _options(feature: str, metric: str, search: str, tileable: bool) -> str:
             "-cl-fp32-correctly-rounded-divide-sqrt")
 
 
+# the CellParams record of clkernels/cellular.cl, field for field
+CELL_FIELDS = np.dtype([("ncx", "<i4"), ("ncy", "<i4"), ("ncz", "<i4"), ("seedh", "<u4"),
+                        ("jit", "<f4"), ("omin", "<f4"), ("omax", "<f4"), ("fsel", "<i4")])
+
+
 class _Setup:
     """What the evaluation kernels take: validated parameters as kernel arguments, the
     build options, and a pass-2 scratch buffer (one float per sample, exact search only).
-    ``ints`` holds the cells per axis (a third axis of 1 in 2D)."""
+    ``params`` is the kernels' CellParams record (cells per axis, a third axis of 1 in 2D)."""
 
     def __init__(self, cells, feature, metric, jitter, search, tileable, seed, device, n,
                  dims: int = 2):
@@ -137,8 +142,9 @@ class _Setup:
         self.opts = _options(feature, metric, search, tileable)
         self.dev = device or get_device()
         omin, omax = offset_range(jitter)
-        self.ints = tuple(np.int32(c) for c in self.cells + (1,) * (3 - dims))
-        self.rest = (seed_hash(seed), _jitter(jitter), omin, omax, np.int32(FEATURES[feature]))
+        ncx, ncy, ncz = self.cells + (1,) * (3 - dims)
+        self.params = np.array((ncx, ncy, ncz, seed_hash(seed), _jitter(jitter), omin, omax,
+                                FEATURES[feature]), CELL_FIELDS)[()]
         self.scratch_bytes = 4 * n if search == "exact" else 4
         self.scratch = self.dev.alloc(self.scratch_bytes)
 
@@ -239,7 +245,7 @@ def cellular(
     # sliced by rows so Ctrl-C stops a long (brute) search within about a slice
     work = h * w * (st.cells[0] * st.cells[1] if search == "brute" else 25)
     dev.launch_sliced(st.kernel("cellular_grid"), gsz, lsz, out.buffer, st.scratch, np.int32(w),
-                      np.int32(h), np.int32(chunk), *st.ints[:2], sx, sy, *st.rest, work=work,
+                      np.int32(h), np.int32(chunk), sx, sy, st.params, work=work,
                       label=f"cellular {search}")
     st.done()
     if normalize:
@@ -315,7 +321,7 @@ def _points_eval(samples, dims: int, cells, feature, metric, jitter, search, til
     g, l, chunk = chunk_grid(n, st.dev)
     name = "cellular_points_eval" if dims == 2 else "cellular3_points_eval"
     st.dev.launch(st.kernel(name), g, l, src.buffer, out.buffer, st.scratch, np.int32(n),
-                  np.int32(chunk), *st.ints, *st.rest, label=f"{name} {search}")
+                  np.int32(chunk), st.params, label=f"{name} {search}")
     st.done()
     return out.to_numpy()[:, 0]
 

@@ -33,6 +33,12 @@ def _tiles(h: int) -> tuple[int]:
     return (-(-h // _TBAND),)
 
 
+# the MlaaPass record of clkernels/mlaa.cl, field for field
+PASS_FIELDS = np.dtype([(f, "<u4" if f in ("prim", "cross") else "<i4") for f in (
+    "n", "nl", "along", "across", "lalong", "lacross", "oalong", "oacross", "ostride", "onext",
+    "oprev", "prim", "cross", "maxs", "refine", "thr")])
+
+
 def _local(dev: Device) -> int:
     # one fixed local size per device (docs/pocl.md#local-size)
     return 4 if dev.is_cpu else 64
@@ -122,13 +128,13 @@ def _passes(src: DeviceImage, depth: DeviceImage | None, threshold: float, edges
     fit = mode == "fit"
     kw = dev.kernel("mlaa.cl", "mlaa_weights_fit" if fit else "mlaa_weights", opts)
     # mode "fit" compares 8-bit lumas at X junctions: |d| < threshold, d whole
-    extra = (i32(int(np.ceil(threshold))),) if fit else ()
+    thr = int(np.ceil(threshold)) if fit else 0
 
     def edge_pass(flags, n, nl, strides, lstrides, out, ostrides, obytes, bits, label):
         # one weights launch: `nl` edge lines of `n` pixels, a work-item per line
-        dev.launch(kw, (nl,), loc, flags.buffer, lu.buffer, out.buffer, i32(n), i32(nl),
-                   *(i32(v) for v in (*strides, *lstrides, *ostrides, *obytes)),
-                   u32(bits[0]), u32(bits[1]), i32(max_search), i32(bool(refine)), *extra, label=label)
+        rec = np.array((n, nl, *strides, *lstrides, *ostrides, *obytes, *bits, max_search,
+                        bool(refine), thr), PASS_FIELDS)
+        dev.launch(kw, (nl,), loc, flags.buffer, lu.buffer, out.buffer, rec[()], label=label)
 
     # horizontal pass: edge lines between rows; bytes 0 (from below) and 1 (from above)
     edge_pass(fl, w, h, (1, w), (1, w), wts, (1, w), (4, 0, 1), (FLAG_H, FLAG_V), "mlaa horizontal")
