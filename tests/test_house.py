@@ -131,3 +131,16 @@ def test_no_measured_figures_in_code():
     hits = [f"{p.name}:{i}: {line.strip()}" for p in files
             for i, line in enumerate(p.read_text().splitlines(), 1) if FIGURE.search(line)]
     assert not hits, "measured figures in code:\n" + "\n".join(hits)
+
+
+def test_kernels_take_at_most_a_dozen_arguments():
+    """Longer argument lists are grouped into records with named fields (MlaaPass,
+    CellParams, SSAO's camera record)."""
+    long = []
+    for p in sorted(runtime.kernel_dir().glob("*.cl")):
+        text = re.sub(r"/\*.*?\*/|//[^\n]*", "", p.read_text(), flags=re.S)
+        for m in re.finditer(r"\bkernel\s+void\s+(\w+)\s*\((.*?)\)\s*\{", text, re.S):
+            n = len([a for a in m.group(2).split(",") if a.strip()])
+            if n > 12:
+                long.append(f"{p.name}:{m.group(1)} ({n})")
+    assert not long, "kernels with more than 12 arguments: " + ", ".join(long)
