@@ -34,6 +34,10 @@ class BenchRecord:
     baseline: bool = False
     extra: dict = field(default_factory=dict)
     higher_is_better: bool = False  # the error axis is a gain (up = better)
+    # charts with many settings colour points by ``group`` (a noise type, say) and pick the
+    # marker by ``variant`` (a fractal), so the legend stays short
+    group: str = ""
+    variant: str = ""
 
 
 @dataclass
@@ -146,6 +150,13 @@ def _same_size(r: BenchRecord, ctx: BenchContext) -> bool:
     return (not size or sorted(size) == sorted([ctx.width, ctx.height])) and not r.extra.get("content")
 
 
+def _legend(ax) -> None:
+    """The legend beside the axes, in as many columns as keep it about as tall as them."""
+    n = len(ax.get_legend_handles_labels()[0])
+    ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0,
+              ncol=max(1, -(-n // 24)))
+
+
 def chart(rows: list[BenchRecord], ctx: BenchContext, path: str | Path) -> list[Path]:
     """Draw speed-vs-accuracy charts (one per effect) and failure-mode charts.
 
@@ -166,49 +177,88 @@ def chart(rows: list[BenchRecord], ctx: BenchContext, path: str | Path) -> list[
 
         from ..io import atomic_write_bytes
 
-        fig.tight_layout()
         buf = _bytes_io.BytesIO()
-        fig.savefig(buf, dpi=110, format="png")
+        # "tight" grows the canvas to hold the legends beside the axes (tight_layout cannot:
+        # it only shrinks the axes, and warns when a long legend does not fit)
+        fig.savefig(buf, dpi=110, format="png", bbox_inches="tight")
         plt.close(fig)
         atomic_write_bytes(p, buf.getvalue())  # whole or untouched
         written.append(p)
 
-    def draw(ax, eff: str) -> None:
-        # rows timed at another frame size (a speed row at 720p, say) are not settings of
-        # this chart: plotting them would put them on the Pareto front unfairly
+    def panels(eff: str) -> list[list[BenchRecord]]:
+        # one panel per error measure: two measures never share a y axis. Rows timed at
+        # another frame size (a speed row at 720p, say) are not settings of this chart:
+        # plotting them would put them on the Pareto front unfairly
         er = [r for r in rows if r.effect == eff and _same_size(r, ctx)]
+        timed = lambda r: _finite(r.device_ms if r.device_ms is not None else r.e2e_ms)  # noqa: E731
+        names = list(dict.fromkeys(r.error_name for r in er if _finite(r.error) and timed(r)))
+        out = [[r for r in er if r.error_name == n and (timed(r) or r.extra.get("peer_line"))]
+               for n in names] or [er]
+        if len(out) > 1:  # baselines timed without an error go with the first measure
+            out[0] += [r for r in er if not _finite(r.error) and r.error_name not in names]
+        return out
+
+    def draw(ax, eff: str, er: list[BenchRecord]) -> None:
         up = any(r.higher_is_better for r in er)
         timed = [r for r in er if _finite(r.device_ms if r.device_ms is not None else r.e2e_ms)]
-        pts = []
-        for r in timed:
-            t = r.device_ms if r.device_ms is not None else r.e2e_ms
-            e = r.error if _finite(r.error) else 0.0
-            pts.append((t, e))
+        scored = [r for r in timed if _finite(r.error)]
+        when = lambda r: r.device_ms if r.device_ms is not None else r.e2e_ms  # noqa: E731
+        pts = [(when(r), r.error) for r in scored]
         front = set(pareto([(t, -e if up else e) for t, e in pts]))
-        # every point gets its own legend entry (colour and marker) instead of a label
-        # beside it, so no two labels can overlap however close the points are
-        colors = plt.get_cmap("tab20").colors
-        for i, (r, (t, e)) in enumerate(zip(timed, pts)):
-            marker = "s" if r.baseline else ("D" if i in front else "o")
-            ax.scatter([t], [e], marker=marker, color=colors[i % len(colors)], zorder=3,
-                       edgecolors="black" if i in front and not r.baseline else "none",
-                       label=f"{r.setting}{' (Pareto)' if i in front and not r.baseline else ''}")
+        grouped = any(r.group for r in scored)
+        colors = plt.get_cmap("tab10" if grouped else "tab20").colors
+        groups = list(dict.fromkeys(r.group for r in timed if r.group))
+        variants = list(dict.fromkeys(r.variant for r in scored if r.variant))
+        marks = "ovs^DP*Xh<>"
+        for i, (r, (t, e)) in enumerate(zip(scored, pts)):
+            pareto_pt = i in front and not r.baseline
+            if grouped:
+                # colour = group, marker = variant; the legend lists each once (below)
+                ax.scatter([t], [e], marker=marks[variants.index(r.variant) % len(marks)] if r.variant else "o",
+                           color=colors[groups.index(r.group) % len(colors)] if r.group else "gray",
+                           edgecolors="black" if pareto_pt else "none", zorder=3)
+            else:
+                # every point its own legend entry (colour and marker) instead of a label
+                # beside it, so no two labels can overlap however close the points are
+                ax.scatter([t], [e], marker="s" if r.baseline else ("D" if pareto_pt else "o"),
+                           color=colors[i % len(colors)], zorder=3,
+                           edgecolors="black" if pareto_pt else "none",
+                           label=f"{r.setting}{' (Pareto)' if pareto_pt else ''}")
+        # peers timed without an error of this measure: ticks along the time axis
+        rug = [r for r in timed if not _finite(r.error)]
+        if rug:
+            ax.plot([when(r) for r in rug], [0] * len(rug), "|", color="dimgray", ms=14,
+                    transform=ax.get_xaxis_transform(),
+                    label=f"{len(rug)} baseline(s) timed without this error (bench table)")
+        if grouped:
+            from matplotlib.lines import Line2D
+
+            handles = [Line2D([], [], ls="", marker="o", color=colors[k % len(colors)], label=g)
+                       for k, g in enumerate(groups)]
+            handles += [Line2D([], [], ls="", marker=marks[k % len(marks)], color="gray", label=v)
+                        for k, v in enumerate(variants)]
+            handles += [Line2D([], [], ls="", marker="o", mfc="none", mec="black", label="Pareto front")]
+            handles += ax.get_legend_handles_labels()[0]
+            ax.legend(handles=handles, fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0),
+                      borderaxespad=0.0)
         # untimed peers with a figure (SMAA from its published outputs): horizontal lines
         styles = ["--", ":", "-.", (0, (5, 1))]
         lines = [r for r in er if r not in timed and _finite(r.error) and r.extra.get("peer_line")]
         for k, r in enumerate(lines):
             ax.axhline(r.error, color="dimgray", ls=styles[k % len(styles)], lw=1, label=r.setting)
-        fp = sorted(pts[i] for i in front if not timed[i].baseline)
+        fp = sorted(pts[i] for i in front if not scored[i].baseline)
         if len(fp) > 1:
             ax.plot([p[0] for p in fp], [p[1] for p in fp], "r--", lw=1, zorder=2)
         ax.set_xlabel("time per frame (ms; device time, baselines wall)")
-        names = {r.error_name for r in er if r.error_name}
+        names = {r.error_name for r in er if r.error_name and _finite(r.error)}
         ax.set_ylabel((" / ".join(sorted(names)) or "error") + ("  (up = better)" if up else "  (down = better)"))
         ax.set_title(f"{eff}: speed vs accuracy ({ctx.width}x{ctx.height})", fontsize=10)
-        if pts and min(p[0] for p in pts) > 0 and max(p[0] for p in pts) / max(min(p[0] for p in pts), 1e-9) > 20:
+        ts = [when(r) for r in timed]
+        if ts and min(ts) > 0 and max(ts) / max(min(ts), 1e-9) > 20:
             ax.set_xscale("log")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+        if not grouped:
+            _legend(ax)
 
     def draw_damage(ax, eff: str) -> bool:
         # what blurring destroys: damage on images that are already exact, against the gain
@@ -223,34 +273,48 @@ def chart(rows: list[BenchRecord], ctx: BenchContext, path: str | Path) -> list[
         ax.set_ylabel(" / ".join(sorted({r.error_name for r in er})) + "  (up = better)")
         ax.set_title(f"{eff}: gain against damage")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0.0)
+        _legend(ax)
         return True
 
     def has_damage(eff: str) -> bool:
         return any(r.effect == eff and _finite(r.extra.get("damage_lsb")) for r in rows)
 
+    def effect_figure(eff: str, fig, cells) -> None:
+        # one row of panels per error measure, the damage panel beside the first
+        for k, er in enumerate(panels(eff)):
+            draw(cells[k][0], eff, er)
+        if has_damage(eff):
+            draw_damage(cells[0][1], eff)
+
+    def shape(eff: str) -> tuple[int, int]:
+        return len(panels(eff)), 2 if has_damage(eff) else 1
+
     if path.suffix.lower() == ".png":
-        n = max(1, len(effects))
-        fig, axes = plt.subplots(n, 2, figsize=(15, 4.8 * n), squeeze=False)
-        for (ax, ax2), eff in zip(axes, effects):
-            draw(ax, eff)
-            if not draw_damage(ax2, eff):
-                ax2.set_visible(False)
+        n = sum(shape(e)[0] for e in effects) or 1
+        fig, axes = plt.subplots(n, 2, figsize=(15, 4.8 * n), squeeze=False, layout="constrained")
+        row = 0
+        for eff in effects:
+            k, c = shape(eff)
+            effect_figure(eff, fig, axes[row:row + k])
+            for r in range(row, row + k):
+                if c == 1 or r > row:
+                    axes[r][1].set_visible(False)
+            row += k
         save(fig, path)
         return written
     for eff in effects:
-        if has_damage(eff):
-            fig, (ax, ax2) = plt.subplots(1, 2, figsize=(15, 5))
-            draw(ax, eff)
-            draw_damage(ax2, eff)
-        else:
-            fig, ax = plt.subplots(figsize=(10, 5))
-            draw(ax, eff)
+        k, c = shape(eff)
+        fig, axes = plt.subplots(k, c, figsize=(10 if c == 1 else 15, 5 * k), squeeze=False,
+                                 layout="constrained")  # room for the legends beside the axes
+        effect_figure(eff, fig, axes)
+        for r in range(1, k):
+            if c == 2:
+                axes[r][1].set_visible(False)
         save(fig, path / f"{eff}.png")
     counts: dict[str, int] = {}
     for f in ctx.failures:
         counts[f.effect] = counts.get(f.effect, 0) + 1
-        fig, ax = plt.subplots(figsize=(7, 4.5))
+        fig, ax = plt.subplots(figsize=(7, 4.5), layout="constrained")
         for label, (xs, ys) in f.series.items():
             ax.plot(xs, ys, "o-", label=label)
         ax.set_xlabel(f.x_label)

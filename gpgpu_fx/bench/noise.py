@@ -310,9 +310,11 @@ def procedural_rows(ctx: BenchContext, dev, shape) -> list[BenchRecord]:
                 if dims == 3:
                     base_extra["rotation_type_3d"] = FNL_ROTATION_3D
                 rows.append(BenchRecord(EFFECT, f"FastNoiseLite {name}", None, fnl[best_p],
-                                        None, PROC_ERR, baseline=True, extra=base_extra))
+                                        None, PROC_ERR, baseline=True, extra=base_extra,
+                                        group=d.type))
+            variant = f"{tag}{'warped ' if d.warp != 'none' else ''}{d.fractal}"
             rows.append(BenchRecord(EFFECT, name, t["dev"], t["host:e2e"], err, PROC_ERR,
-                                    extra=extra))
+                                    extra=extra, group=d.type, variant=variant))
     finally:
         for peer in peers.values():
             peer.close()
