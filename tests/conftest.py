@@ -82,3 +82,25 @@ def run_cli(*args: str, cwd: Path | None = None, env: dict | None = None, timeou
         cwd = Path(tempfile.mkdtemp(prefix="gpgpu-fx-cli-"))
     return subprocess.run(cli_argv() + list(args), cwd=cwd, env=cli_env(env),
                           capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture
+def downloads(monkeypatch):
+    """Count every device-to-host transfer (copies into host arrays, maps, to_numpy)."""
+    import numpy as np
+    import pyopencl as cl
+
+    from gpgpu_fx.image import DeviceImage
+
+    moved: list = []
+    real_copy, real_map, real_dl = cl.enqueue_copy, cl.enqueue_map_buffer, DeviceImage.to_numpy
+
+    def copy(queue, dest, src, **k):
+        if isinstance(dest, np.ndarray):
+            moved.append(("copy", dest.nbytes))
+        return real_copy(queue, dest, src, **k)
+
+    monkeypatch.setattr(cl, "enqueue_copy", copy)
+    monkeypatch.setattr(cl, "enqueue_map_buffer", lambda *a, **k: moved.append(("map",)) or real_map(*a, **k))
+    monkeypatch.setattr(DeviceImage, "to_numpy", lambda self: moved.append(("to_numpy",)) or real_dl(self))
+    return moved

@@ -27,7 +27,7 @@ import pytest
 from gpgpu_fx import registry
 from gpgpu_fx.errors import UsageError
 from gpgpu_fx.image import DeviceImage
-from gpgpu_fx.runtime import Device, cl, get_device
+from gpgpu_fx.runtime import Device, get_device
 from gpgpu_fx.scenes import gbuffer
 
 EFFECTS = sorted(registry.all_effects())
@@ -89,23 +89,6 @@ def _call(name: str, inputs: dict, device: Device | None = None, **kw):
 
 def _outputs(res) -> tuple:
     return res if isinstance(res, tuple) else (res,)
-
-
-@pytest.fixture
-def downloads(monkeypatch):
-    """Count every device-to-host transfer (copies into host arrays, maps, to_numpy)."""
-    moved: list = []
-    real_copy, real_map, real_dl = cl.enqueue_copy, cl.enqueue_map_buffer, DeviceImage.to_numpy
-
-    def copy(queue, dest, src, **k):
-        if isinstance(dest, np.ndarray):
-            moved.append(("copy", dest.nbytes))
-        return real_copy(queue, dest, src, **k)
-
-    monkeypatch.setattr(cl, "enqueue_copy", copy)
-    monkeypatch.setattr(cl, "enqueue_map_buffer", lambda *a, **k: moved.append(("map",)) or real_map(*a, **k))
-    monkeypatch.setattr(DeviceImage, "to_numpy", lambda self: moved.append(("to_numpy",)) or real_dl(self))
-    return moved
 
 
 @pytest.mark.parametrize("name", EFFECTS)

@@ -300,12 +300,10 @@ def test_device_camera_fit_matches_host_fit_in_world_space(scenes):
 
 
 @pytest.mark.parametrize("case", ["view", "world_half_back"])
-def test_device_image_call_downloads_nothing(case, scenes, monkeypatch):
+def test_device_image_call_downloads_nothing(case, scenes, downloads):
     """DeviceImage in: the camera is fitted on the device (no pixel moves to the host, no
     blocking read stalls a pipeline's queue) and the result is the numpy call's, bit for
     bit (one code path)."""
-    import pyopencl as cl
-
     from gpgpu_fx.image import DeviceImage
     from gpgpu_fx.runtime import get_device
 
@@ -316,28 +314,19 @@ def test_device_image_call_downloads_nothing(case, scenes, monkeypatch):
         Rm, _ = g.Camera((2.5, 2.0, -5.0), (0.0, 0.5, 0.0)).world_to_view()
         pos = np.nan_to_num(sc.world_position).astype(np.float32)
         nrm = (sc.normal @ Rm).astype(np.float32)
+        bp = sc.back_position  # +inf where a ray leaves the scene: stays +inf in world space
+        back = np.where(np.isfinite(bp).all(-1, keepdims=True), np.nan_to_num(bp) @ Rm, np.inf)
         kw.update(depth=np.where(sc.valid, sc.position[..., 2], 0).astype(np.float32), half_res=True,
-                  blur=2, back_position=np.nan_to_num(sc.back_position @ Rm, posinf=np.inf).astype(np.float32))
+                  blur=2, back_position=back.astype(np.float32))
     want = fx.ssao(pos, nrm, radius=1.0, **kw)
     up = lambda a: a if a is None or np.ndim(a) == 0 else DeviceImage.from_numpy(  # noqa: E731
         np.ascontiguousarray(a), dev, zero_copy=False)
     dargs = {k: up(v) if k in ("depth", "back_position") else v for k, v in kw.items()}
     P, N = up(pos), up(nrm)
     dev.finish()
-    moved = []
-    real_copy, real_map, real_dl = cl.enqueue_copy, cl.enqueue_map_buffer, DeviceImage.to_numpy
-
-    def copy(queue, dest, src, **k):
-        if isinstance(dest, np.ndarray):
-            moved.append(("copy", dest.nbytes))
-        return real_copy(queue, dest, src, **k)
-
-    monkeypatch.setattr(cl, "enqueue_copy", copy)
-    monkeypatch.setattr(cl, "enqueue_map_buffer", lambda *a, **k: moved.append("map") or real_map(*a, **k))
-    monkeypatch.setattr(DeviceImage, "to_numpy", lambda self: moved.append("to_numpy") or real_dl(self))
+    downloads.clear()
     out = fx.ssao(P, N, radius=1.0, **dargs)
-    assert isinstance(out, DeviceImage) and moved == []
-    monkeypatch.undo()
+    assert isinstance(out, DeviceImage) and downloads == []
     got = out.to_numpy()
     np.testing.assert_array_equal(got, want)
     assert got.min() < 0.9
@@ -518,6 +507,17 @@ def test_quality_auto_meets_budget(scenes):
                    half_res=pick["half_res"], blur=pick["blur"])
     ref32 = fx.ssao(sc.position, sc.normal, radius=1.0, samples=32)
     assert rmse(full, ref32, sc.valid) <= 0.03 + 0.015
+
+
+@pytest.mark.parametrize("budget", [float("nan"), float("inf"), 0.0, -0.01])
+def test_error_budget_must_be_a_finite_positive_rmse(budget, scenes):
+    from gpgpu_fx.errors import UsageError
+
+    sc = scenes["box"]
+    with pytest.raises(UsageError, match="error_budget"):
+        fx.ssao(sc.position, sc.normal, quality="auto", error_budget=budget)
+    with pytest.raises(UsageError, match="error_budget"):
+        fx.ssao(sc.position, sc.normal, error_budget=budget)
 
 
 def test_quality_auto_on_device_images_reads_back_only_the_small_copy(scenes, monkeypatch):

@@ -392,6 +392,8 @@ def ssao(
     numpy.ndarray or DeviceImage
         float32 H x W AO, 1 = open, 0 = fully occluded; background pixels 1.
     """
+    if not (np.isfinite(error_budget) and error_budget > 0):
+        raise UsageError(f"ssao: error_budget must be a finite RMSE above 0, got {error_budget}")
     if quality is not None:
         if quality != "auto":
             raise UsageError(f"ssao: quality must be None or 'auto', got {quality!r}")
