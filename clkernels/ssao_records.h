@@ -24,7 +24,7 @@
 #define PRM_SEED_X 8
 #define PRM_SEED_Y 9
 // thickness from curvature: factor, smallest thickness, that of flat surfaces, and the
-// radius of curvature from which a surface counts as flat (world units)
+// curvature thickness from which a surface counts as flat (world units)
 #define PRM_THICK_K 10
 #define PRM_THICK_MIN 11
 #define PRM_THICK_MAX 12

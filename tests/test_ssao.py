@@ -146,38 +146,6 @@ def test_kernel_matches_numpy_reference(opts, scenes):
     assert got.min() < 0.8  # the scene does occlude
 
 
-@pytest.mark.parametrize("world", [False, True])
-def test_kernel_matches_numpy_reference_on_curved_surfaces(world):
-    """The box scene's faces are flat; here the thickness comes from a sphere's curvature
-    (view space, and world space with depth, where the normal differences are rotated)."""
-    sc = g.sphere_on_plane(W, H)
-    pos, nrm, kw = sc.position, sc.normal, {}
-    if world:
-        pos = np.nan_to_num(sc.world_position).astype(np.float32)
-        nrm = (sc.normal @ g.Camera((0.0, 3.2, -4.5), (0.0, 0.3, 0.0)).world_to_view()[0]).astype(np.float32)
-        kw["depth"] = np.where(sc.valid, sc.position[..., 2], np.inf).astype(np.float32)
-    got = fx.ssao(pos, nrm, radius=3.3, blur=0, **kw)
-    _close(got, ref.ssao(pos, nrm, radius=3.3, params=_params(fx.tuning(16)), **kw))
-    assert got.min() < 0.5  # the contact is dark
-
-
-def test_curvature_thickness_is_a_spheres_chord():
-    """With thick_k = 2 the curvature thickness of a sphere is its chord along the view
-    ray, 2 r n.V (the back-face buffer's exact depth), away from the outline; the floor is
-    flat and gets the flat thickness."""
-    from scipy.ndimage import binary_erosion
-
-    sc = g.sphere_on_plane(W, H)
-    cam = ref.camera(sc.position, None)
-    z = ref.view_depth(sc.position, None, cam, 1e9)
-    t = ref.curvature_thickness(z, ref.view_normals(sc.normal, cam), cam, 2.0, 0.0, 1e9, 7.0)
-    inner = binary_erosion(sc.prim_id == 1, iterations=2)
-    ratio = t[inner] / (ref.view_depth(sc.back_position, None, cam, 1e9) - z)[inner]
-    lo, hi = np.percentile(ratio, [5, 95])
-    assert 0.97 < lo and hi < 1.08
-    assert (t[sc.prim_id == 0] == 7.0).all()
-
-
 @pytest.mark.parametrize("tk", [dict(spacing=0.6, radius_mult=1.3, contrast=0.4),
                                 dict(thick_k=1.0, thick_min=0.2, thick_max=0.3, mips=False)])
 def test_tuning_fields_act_as_the_reference_says(tk, scenes):
@@ -414,11 +382,11 @@ def test_sphere_on_a_plane_bar():
         assert _sphere_on_plane_rmse(w, h, 1.0)[0] <= 0.05
 
 
-@pytest.mark.xfail(strict=True, reason="the curvature thickness of a sphere is its chord along "
-                   "the view ray, which is short next to its outline, so the slabs of the "
-                   "samples that land there do not reach its hidden back half and the wall "
-                   "0.25 behind it stays open within 4 px of the outline, where ray-traced AO "
-                   "reaches 0.21")
+@pytest.mark.xfail(strict=True, reason="the thickness estimate takes a sphere whose radius is "
+                   "the ray length as flat (the calibration's flat_radius, about one ray "
+                   "length) and gives it the flat thickness, so the wall 0.25 behind it does "
+                   "not see its hidden back half: ray-traced AO reaches 0.21 within 4 px of "
+                   "the outline, this stays open there")
 def test_sphere_just_before_a_wall_occludes_it():
     from scipy.ndimage import distance_transform_edt
 

@@ -62,10 +62,10 @@ class Tuning:
     contrast: float = 0.0      # tone curve v + contrast v (1 - v) of the occlusion v
     radius_mult: float = 1.0   # sampling radius / ray length
     spacing: float = 0.0       # step k at u ((1 - spacing) + spacing u), u = (k + jitter) / steps
-    thick_k: float = 2.0       # a convex surface's thickness = thick_k n.V / its curvature
-    thick_min: float = 0.05    # along the view (at least thick_min x radius); a surface with
-    flat_radius: float = 4.0   # a radius of curvature past flat_radius x radius counts as
-    thick_max: float = 0.5     # flat, and has thick_max x radius
+    thick_k: float = 2.0       # a curved surface's thickness = thick_k / curvature, at least
+    thick_min: float = 0.05    # thick_min x radius; a surface with a radius of curvature
+    flat_radius: float = 4.0   # past flat_radius x radius counts as flat, and has
+    thick_max: float = 0.5     # thick_max x radius
     max_radius: float = 0.5    # screen radius clamp, a fraction of the larger image side
     far: float = FAR_DEFAULT   # depth beyond this is background
     mips: bool = True          # far samples read decimated depth levels
@@ -229,7 +229,7 @@ def param_record(tun: Tuning, radius: float, max_px: float, seed: int, intensity
     rec[o["PRM_THICK_K"]] = tun.thick_k
     rec[o["PRM_THICK_MIN"]] = tun.thick_min * radius
     rec[o["PRM_THICK_MAX"]] = tun.thick_max * radius
-    rec[o["PRM_THICK_FLAT"]] = tun.flat_radius * radius
+    rec[o["PRM_THICK_FLAT"]] = tun.thick_k * tun.flat_radius * radius
     return rec
 
 
