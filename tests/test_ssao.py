@@ -146,6 +146,21 @@ def test_kernel_matches_numpy_reference(opts, scenes):
     assert got.min() < 0.8  # the scene does occlude
 
 
+@pytest.mark.parametrize("world", [False, True])
+def test_kernel_matches_numpy_reference_on_curved_surfaces(world):
+    """The box scene's faces are flat; here the thickness comes from a sphere's curvature
+    (view space, and world space with depth)."""
+    sc = g.sphere_on_plane(W, H)
+    pos, nrm, kw = sc.position, sc.normal, {}
+    if world:
+        pos = np.nan_to_num(sc.world_position).astype(np.float32)
+        nrm = (sc.normal @ g.Camera((0.0, 3.2, -4.5), (0.0, 0.3, 0.0)).world_to_view()[0]).astype(np.float32)
+        kw["depth"] = np.where(sc.valid, sc.position[..., 2], np.inf).astype(np.float32)
+    got = fx.ssao(pos, nrm, radius=3.3, blur=0, **kw)
+    _close(got, ref.ssao(pos, nrm, radius=3.3, params=_params(fx.tuning(16)), **kw))
+    assert got.min() < 0.5  # the contact is dark
+
+
 @pytest.mark.parametrize("tk", [dict(spacing=0.6, radius_mult=1.3, contrast=0.4),
                                 dict(thick_k=1.0, thick_min=0.2, thick_max=0.3, mips=False)])
 def test_tuning_fields_act_as_the_reference_says(tk, scenes):
