@@ -228,6 +228,29 @@ def test_device_images_in_and_not_released(rgba):
     np.testing.assert_array_equal(res.outputs["g2"], want)
 
 
+@pytest.mark.parametrize("as_device", [False, True])
+def test_half_in_half_out_in_memory(rgba, as_device):
+    """Half inputs give half outputs, numpy or DeviceImage in: the float32 values of the
+    same values' run rounded to half (intermediates stay float32); float32 stays float32."""
+    half = rgba.astype(np.float16)
+    ao = half[..., 0].copy()
+    p = Pipeline()
+    p.input("image")
+    p.input("ao")
+    p.node("lit", "composite_ao", color="image", ao="ao")
+    p.node("aa", "mlaa", image="lit", threshold=8)
+    p.output("lit")
+    p.output("aa")
+    up = (lambda a: DeviceImage.from_numpy(a, get_device(), zero_copy=False)) if as_device else (lambda a: a)
+    got = p.run({"image": up(half), "ao": up(ao)}).outputs
+    want = p.run({"image": half.astype(np.float32), "ao": ao.astype(np.float32)}).outputs
+    lit32 = composite_ao(half.astype(np.float32), ao.astype(np.float32))
+    np.testing.assert_array_equal(want["aa"], mlaa(lit32, threshold=8))
+    for k in ("lit", "aa"):
+        assert want[k].dtype == np.float32 and got[k].dtype == np.float16, k
+        np.testing.assert_array_equal(got[k], want[k].astype(np.float16))
+
+
 def test_python_call_form(rgba):
     p = Pipeline()
     p.input("image")

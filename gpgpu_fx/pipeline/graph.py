@@ -430,11 +430,14 @@ class Pipeline:
         """Run on in-memory images (numpy or DeviceImage, by input name).
 
         Returns a :class:`~.schedule.RunResult`: ``.outputs`` maps output names to numpy
-        arrays, ``.stats`` has per-node device time, bytes moved and peak memory.
+        arrays, ``.stats`` has per-node device time, bytes moved and peak memory. An output
+        that descends from a half input comes back half (intermediates are float32), as
+        the files written from half sources are.
         """
-        from .schedule import execute
+        from .schedule import execute, narrow_to_half_sources
 
-        return execute(self.plan(outputs), inputs, device=device, free=free).wait()
+        plan = self.plan(outputs)
+        return narrow_to_half_sources(plan, inputs, execute(plan, inputs, device=device, free=free).wait())
 
     def __call__(self, **inputs: Any) -> dict[str, Any]:
         return self.run(inputs).outputs

@@ -479,6 +479,19 @@ def _half_source(plan: Plan, o: OutputDecl, metas: dict) -> bool:
     return bool(meta is not None and meta.formats and all(f == "half" for f in meta.formats))
 
 
+def narrow_to_half_sources(plan: Plan, inputs: dict[str, Any], res: RunResult) -> RunResult:
+    """Half in, half out for in-memory runs: float32 outputs whose origin input was given
+    as half (numpy float16 or a half DeviceImage) are rounded to half."""
+    for o in plan.outputs:
+        src = _origin(plan, plan.out_keys[o.key])
+        a = res.outputs[o.key]
+        given = inputs.get(src) if src else None
+        if (given is not None and np.dtype(getattr(given, "dtype", np.float32)) == np.float16
+                and np.asarray(a).dtype == np.float32):
+            res.outputs[o.key] = np.asarray(a).astype(np.float16)
+    return res
+
+
 def channel_names(plan: Plan, o: OutputDecl, arr: np.ndarray, metas: dict) -> list[str]:
     """Declared names, else the origin input's names when the count matches, else defaults."""
     n = 1 if arr.ndim == 2 else arr.shape[2]
