@@ -17,8 +17,9 @@
 // united in a bitmask of SECTORS equal-weight sectors per side (Therrien et al., "Screen
 // Space Indirect Lighting with Visibility Bitmask", 2023, with sectors in W instead of
 // angle), so AO = the sum of (1 - set sectors / SECTORS) times the side's open weight over
-// the open weights. T comes from the occluder's curvature (ssao_thickness: twice the
-// radius of curvature, clamped) or from the back-face buffer (the exact thickness).
+// the open weights. T comes from the occluder's curvature (ssao_thickness: the chord of
+// its osculating circle along the view ray, clamped) or from the back-face buffer (the
+// exact thickness).
 //
 // Layout (ssao_prep): one float2 per pixel, (view depth z, 0 = background; thickness T);
 // positions are rebuilt from the pinhole model p = z ((x + 0.5 - cx) / fx, (y + 0.5 - cy)
@@ -83,13 +84,22 @@ __kernel void ssao_prep(__global const float* restrict pos, __global const float
         m0 *= k_; m1 *= k_; m2 *= k_;                                                      \
     }
 
-// Thickness from curvature: the largest normal change per unit length towards the four
-// neighbours on the same surface (within 14 degrees of the pixel's tangent plane: a depth
-// edge is not a bend), kappa; a curved surface is as thick as PRM_THICK_K / kappa (twice
-// the radius of curvature for PRM_THICK_K = 2: a sphere's or a post's depth), at least
-// PRM_THICK_MIN; a surface flatter than PRM_THICK_FLAT (that thickness, from the largest
-// radius of curvature that still counts as curved) could be a wall or a thin slab, and
-// gets PRM_THICK_MAX. Level 0 of zt, in place; eight pixels of a row per work-item, as
+// Thickness from curvature. Where the surface is doubly convex (both principal curvatures
+// and kappa_V positive, with radii of curvature below PRM_CHORD_R): the depth of the
+// occluder behind its visible point along the view ray, from the osculating circle of the
+// surface's section through that ray: a circle of curvature kappa met at cosine n.V to its
+// normal has a chord 2 n.V / kappa (a sphere's exact chord), so T = PRM_CHORD_K n.V /
+// kappa_V, kappa_V the normal curvature along the view vector's tangent projection t = V -
+// (n.V) n. kappa_V = t.S t / t.t from the shape operator S seen through differences of
+// position and normal along x and y (central where both neighbours lie on the same
+// surface, within 14 degrees of the pixel's tangent plane: a depth edge is not a bend;
+// one-sided where one does): t = a dPx + b dPy by least squares, S t = a dnx + b dny; the
+// principal curvatures are the eigenvalues of G^-1 II (first and symmetrised second
+// fundamental forms of the differences). Elsewhere (a post, a plank, a wall: a pole a few
+// pixels wide has no difference across it, and a slab the sparse steps can miss must not
+// get thin) PRM_THICK_K / the largest normal change per unit length towards the four
+// neighbours, and PRM_THICK_MAX for a radius of curvature of PRM_THICK_FLAT or more. At
+// least PRM_THICK_MIN. Level 0 of zt, in place; eight pixels of a row per work-item, as
 // ssao_main.
 __kernel void ssao_thickness(__global float* restrict zt, __global const float* restrict nrm,
                              int nch, int nsw, int nstep, __constant float* cam,
@@ -110,7 +120,12 @@ __kernel void ssao_thickness(__global float* restrict zt, __global const float* 
     int8 ok = (z > 0.0f) & ((u0 != 0.0f) | (u1 != 0.0f) | (u2 != 0.0f));
     float8 xf = convert_float8(xc);
     float8 p0 = z * ((xf + 0.5f - cx) * ifx), p1 = z * (((float)y + 0.5f - cy) * ify);
-    float8 k2 = 0.0f;
+    // differences along x (k 0, 1: the + and - neighbour) and y (k 2, 3), position in view
+    // space, normal in the caller's frame (rotated below)
+    float8 ax0 = 0.0f, ax1 = 0.0f, ax2 = 0.0f, bx0 = 0.0f, bx1 = 0.0f, bx2 = 0.0f;
+    float8 ay0 = 0.0f, ay1 = 0.0f, ay2 = 0.0f, by0 = 0.0f, by1 = 0.0f, by2 = 0.0f;
+    int8 okx = 0, oky = 0;
+    float8 k2 = 0.0f;  // the largest squared normal change per unit length
 #pragma unroll
     for (int k = 0; k < 4; k++) {
         int dx = (k == 0) - (k == 1), dy = (k == 2) - (k == 3);
@@ -125,13 +140,56 @@ __kernel void ssao_thickness(__global float* restrict zt, __global const float* 
         float8 d0 = zq * ((convert_float8(qx) + 0.5f - cx) * ifx) - p0;
         float8 d1 = zq * ((convert_float8(qy) + 0.5f - cy) * ify) - p1, d2 = zq - z;
         float8 l2 = d0 * d0 + d1 * d1 + d2 * d2, pn = d0 * n0 + d1 * n1 + d2 * n2;
-        float8 e0 = m0 - u0, e1 = m1 - u1, e2 = m2 - u2;
-        float8 c2 = (e0 * e0 + e1 * e1 + e2 * e2) / V8_MAX(l2, (float8)(1e-30f));
-        k2 = (in & (l2 > 0.0f) & (pn * pn < 0.0625f * l2) & (c2 > k2)) ? c2 : k2;
+        in &= (l2 > 0.0f) & (pn * pn < 0.0625f * l2);
+        float8 f0 = m0 - u0, f1 = m1 - u1, f2 = m2 - u2;
+        float8 c2 = (f0 * f0 + f1 * f1 + f2 * f2) / V8_MAX(l2, (float8)(1e-30f));
+        k2 = (in & (c2 > k2)) ? c2 : k2;
+        float8 sg = in ? (float8)((k & 1) ? -1.0f : 1.0f) : (float8)(0.0f);
+        float8 e0 = sg * f0, e1 = sg * f1, e2 = sg * f2;
+        if (k < 2) {
+            ax0 += sg * d0; ax1 += sg * d1; ax2 += sg * d2; bx0 += e0; bx1 += e1; bx2 += e2;
+            okx |= in;
+        } else {
+            ay0 += sg * d0; ay1 += sg * d1; ay2 += sg * d2; by0 += e0; by1 += e1; by2 += e2;
+            oky |= in;
+        }
     }
-    float tflat = prm[PRM_THICK_FLAT];
-    float8 t = prm[PRM_THICK_K] / V8_SQRT(k2 > 0.0f ? k2 : (float8)(1.0f));
-    t = ((k2 > 0.0f) & (t < tflat)) ? t : (float8)(prm[PRM_THICK_MAX]);
+    // the normal differences in view space
+    float8 cx0 = cam[CAM_ROT] * bx0 + cam[CAM_ROT + 1] * bx1 + cam[CAM_ROT + 2] * bx2;
+    float8 cx1 = cam[CAM_ROT + 3] * bx0 + cam[CAM_ROT + 4] * bx1 + cam[CAM_ROT + 5] * bx2;
+    float8 cx2 = cam[CAM_ROT + 6] * bx0 + cam[CAM_ROT + 7] * bx1 + cam[CAM_ROT + 8] * bx2;
+    float8 cy0 = cam[CAM_ROT] * by0 + cam[CAM_ROT + 1] * by1 + cam[CAM_ROT + 2] * by2;
+    float8 cy1 = cam[CAM_ROT + 3] * by0 + cam[CAM_ROT + 4] * by1 + cam[CAM_ROT + 5] * by2;
+    float8 cy2 = cam[CAM_ROT + 6] * by0 + cam[CAM_ROT + 7] * by1 + cam[CAM_ROT + 8] * by2;
+    // V = -p / |p|, n.V, t = V - (n.V) n (not normalised: kappa_V divides by t.t)
+    float8 il = 1.0f / V8_SQRT(V8_MAX(p0 * p0 + p1 * p1 + z * z, (float8)(1e-30f)));
+    float8 v0 = -p0 * il, v1 = -p1 * il, v2 = -z * il;
+    float8 nv = V8_MAX(n0 * v0 + n1 * v1 + n2 * v2, (float8)(0.0f));
+    float8 t0 = v0 - nv * n0, t1 = v1 - nv * n1, t2 = v2 - nv * n2;
+    float8 tt = t0 * t0 + t1 * t1 + t2 * t2;
+    float8 gxx = ax0 * ax0 + ax1 * ax1 + ax2 * ax2, gyy = ay0 * ay0 + ay1 * ay1 + ay2 * ay2;
+    float8 gxy = ax0 * ay0 + ax1 * ay1 + ax2 * ay2;
+    float8 tx = ax0 * t0 + ax1 * t1 + ax2 * t2, ty = ay0 * t0 + ay1 * t1 + ay2 * t2;
+    float8 sx = cx0 * t0 + cx1 * t1 + cx2 * t2, sy = cy0 * t0 + cy1 * t1 + cy2 * t2;
+    float8 det = gxx * gyy - gxy * gxy;
+    int8 both = okx & oky & (det > 1e-4f * gxx * gyy);
+    float8 idet = 1.0f / (both ? det : (float8)(1.0f));
+    float8 al = (gyy * tx - gxy * ty) * idet, be = (gxx * ty - gxy * tx) * idet;
+    // second fundamental form (symmetrised), mean curvature hm, Gaussian curvature kg, the
+    // smaller principal curvature kmin; hm stands in for kappa_V in a view straight on
+    float8 bxx = cx0 * ax0 + cx1 * ax1 + cx2 * ax2, byy = cy0 * ay0 + cy1 * ay1 + cy2 * ay2;
+    float8 bxy = 0.5f * (cy0 * ax0 + cy1 * ax1 + cy2 * ax2 + cx0 * ay0 + cx1 * ay1 + cx2 * ay2);
+    float8 hm = 0.5f * (gyy * bxx - 2.0f * gxy * bxy + gxx * byy) * idet;
+    float8 kg = (bxx * byy - bxy * bxy) * idet;
+    float8 kmin = hm - V8_SQRT(V8_MAX(hm * hm - kg, (float8)(0.0f)));
+    float8 kt = (al * sx + be * sy) / V8_MAX(tt, (float8)(1e-30f));
+    float8 kap = tt > 1e-6f ? kt : hm;
+    float cr = prm[PRM_CHORD_R], fl = prm[PRM_THICK_FLAT];
+    int8 chord = both & (kmin * cr > 1.0f) & (kap * cr > 1.0f);
+    float8 tc = prm[PRM_CHORD_K] * nv / (chord ? kap : (float8)(1.0f));
+    float8 to = prm[PRM_THICK_K] / V8_SQRT(k2 > 0.0f ? k2 : (float8)(1.0f));
+    to = ((k2 > 0.0f) & (k2 * (fl * fl) > 1.0f)) ? to : (float8)(prm[PRM_THICK_MAX]);
+    float8 t = chord ? tc : to;
     t = V8_MAX(t, (float8)(prm[PRM_THICK_MIN]));
     float a[8] = {t.s0, t.s1, t.s2, t.s3, t.s4, t.s5, t.s6, t.s7};
     for (int k = 0; k < 8 && x0 + k < w; k++) zt[2 * (y * w + x0 + k) + 1] = a[k];

@@ -24,11 +24,15 @@
 #define PRM_SEED_X 8
 #define PRM_SEED_Y 9
 // thickness from curvature: factor, smallest thickness, that of flat surfaces, and the
-// curvature thickness from which a surface counts as flat (world units)
+// radius of curvature from which a surface counts as flat (world units)
 #define PRM_THICK_K 10
 #define PRM_THICK_MIN 11
 #define PRM_THICK_MAX 12
 #define PRM_THICK_FLAT 13
+// on doubly convex surfaces: the chord's factor, and the radius of curvature both
+// principal curvatures must stay below (world units)
+#define PRM_CHORD_K 14
+#define PRM_CHORD_R 15
 // floats in the record
 #define PRM_N 16
 

@@ -58,7 +58,8 @@ SHARED = "shared_gbuffer"
 ANALYTIC = dict(per_kind=3, width=160, height=120, spp=1024)
 _BOUNDS = dict(intensity=(0.3, 3.0), contrast=(-1.0, 1.0), radius_mult=(0.5, 2.0),
                spacing=(0.0, 1.0), thick_k=(0.25, 16.0), thick_min=(0.005, 1.0),
-               flat_radius=(0.1, 100.0), thick_max=(0.01, 4.0))
+               flat_radius=(0.1, 100.0), thick_max=(0.01, 4.0), chord_k=(0.25, 16.0),
+               chord_radius=(0.1, 100.0))
 
 
 @dataclass

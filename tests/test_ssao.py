@@ -149,7 +149,7 @@ def test_kernel_matches_numpy_reference(opts, scenes):
 @pytest.mark.parametrize("world", [False, True])
 def test_kernel_matches_numpy_reference_on_curved_surfaces(world):
     """The box scene's faces are flat; here the thickness comes from a sphere's curvature
-    (view space, and world space with depth)."""
+    (view space, and world space with depth, where the normal differences are rotated)."""
     sc = g.sphere_on_plane(W, H)
     pos, nrm, kw = sc.position, sc.normal, {}
     if world:
@@ -159,6 +159,50 @@ def test_kernel_matches_numpy_reference_on_curved_surfaces(world):
     got = fx.ssao(pos, nrm, radius=3.3, blur=0, **kw)
     _close(got, ref.ssao(pos, nrm, radius=3.3, params=_params(fx.tuning(16)), **kw))
     assert got.min() < 0.5  # the contact is dark
+
+
+def test_curvature_thickness_is_a_spheres_chord():
+    """With chord_k = 2 the curvature thickness of a sphere (doubly convex) is its chord
+    along the view ray, 2 r n.V (the back-face buffer's exact depth), away from the
+    outline; the floor is flat and gets the flat thickness."""
+    from scipy.ndimage import binary_erosion
+
+    sc = g.sphere_on_plane(W, H)
+    cam = ref.camera(sc.position, None)
+    z = ref.view_depth(sc.position, None, cam, 1e9)
+    t = ref.curvature_thickness(z, ref.view_normals(sc.normal, cam), cam, 5.0, 0.0, 10.0, 7.0, 2.0, 10.0)
+    inner = binary_erosion(sc.prim_id == 1, iterations=2)
+    ratio = t[inner] / (ref.view_depth(sc.back_position, None, cam, 1e9) - z)[inner]
+    lo, hi = np.percentile(ratio, [5, 95])
+    assert 0.97 < lo and hi < 1.08
+    assert (t[sc.prim_id == 0] == 7.0).all()
+
+
+def test_singly_curved_surfaces_keep_the_normal_change_thickness():
+    """A lying cylinder (one principal curvature zero) is not doubly convex: it keeps the
+    thickness of the largest normal change per unit length, at least thick_k r (no
+    direction bends faster than 1 / r), exactly as with the chord switched off; a sphere
+    beside it gets the chord."""
+    from scipy.ndimage import binary_erosion
+
+    r = 0.5
+    cyl = (g.CYLINDER, dict(center=(-0.9, r, 0.0), radius=r, half_length=1.5, axis=(0.0, 0.0, 1.0)))
+    sph = (g.SPHERE, dict(center=(0.9, r, 0.0), radius=r))
+    sc = g.render("cyl", [g.FLOOR, cyl, sph], g.Camera((0.0, 2.5, -4.0), (0.0, 0.3, 0.0), 50.0), W, H)
+    cam = ref.camera(sc.position, None)
+    z = ref.view_depth(sc.position, None, cam, 1e9)
+    n = ref.view_normals(sc.normal, cam)
+    t = ref.curvature_thickness(z, n, cam, 3.0, 0.0, 10.0, 7.0, 2.0, 10.0)
+    t_off = ref.curvature_thickness(z, n, cam, 3.0, 0.0, 10.0, 7.0, 2.0, 1e-6)
+    side = np.abs(sc.world_position[..., 2]) < 1.4  # not the flat end caps
+    on_cyl = binary_erosion(sc.prim_id == 1, iterations=2) & side
+    on_sph = binary_erosion(sc.prim_id == 2, iterations=2)
+    assert on_cyl.sum() > 100 and on_sph.sum() > 100
+    assert (t[on_cyl] == t_off[on_cyl]).mean() > 0.98
+    assert np.percentile(t[on_cyl], 5) > 0.99 * 3.0 * r
+    ratio = t[on_sph] / (ref.view_depth(sc.back_position, None, cam, 1e9) - z)[on_sph]
+    lo, hi = np.percentile(ratio, [5, 95])
+    assert 0.97 < lo and hi < 1.08
 
 
 @pytest.mark.parametrize("tk", [dict(spacing=0.6, radius_mult=1.3, contrast=0.4),
@@ -389,20 +433,16 @@ def test_sphere_on_a_plane_far_closer_than_before():
         assert e <= 0.055 and c >= 0.93
 
 
-@pytest.mark.xfail(strict=True, reason="issue 14's bar, RMSE <= 0.05: met at 160x120 (0.0497) "
-                   "but not at 320x240 (0.0501) or 1280x960 (0.0512), 16 samples; the slabs "
-                   "darken the floor next to the contact a little too much")
 def test_sphere_on_a_plane_bar():
-    for w, h in ((320, 240), (1280, 960)):
+    """Issue 14's bar: RMSE <= 0.05 against the closed form at every resolution, defaults."""
+    for w, h in ((160, 120), (320, 240), (640, 480), (1280, 960)):
         assert _sphere_on_plane_rmse(w, h, 1.0)[0] <= 0.05
 
 
-@pytest.mark.xfail(strict=True, reason="the thickness estimate takes a sphere whose radius is "
-                   "the ray length as flat (the calibration's flat_radius, about one ray "
-                   "length) and gives it the flat thickness, so the wall 0.25 behind it does "
-                   "not see its hidden back half: ray-traced AO reaches 0.21 within 4 px of "
-                   "the outline, this stays open there")
 def test_sphere_just_before_a_wall_occludes_it():
+    """A sphere as large as the ray length is doubly convex, so it gets its chord as its
+    thickness and its hidden back half occludes the wall 0.25 behind it near the outline
+    (ray-traced AO is much darker there than the threshold)."""
     from scipy.ndimage import distance_transform_edt
 
     from gpgpu_fx.pipeline.testdata import FOV_Y, gbuffer

@@ -62,10 +62,12 @@ class Tuning:
     contrast: float = 0.0      # tone curve v + contrast v (1 - v) of the occlusion v
     radius_mult: float = 1.0   # sampling radius / ray length
     spacing: float = 0.0       # step k at u ((1 - spacing) + spacing u), u = (k + jitter) / steps
-    thick_k: float = 2.0       # a curved surface's thickness = thick_k / curvature, at least
-    thick_min: float = 0.05    # thick_min x radius; a surface with a radius of curvature
-    flat_radius: float = 4.0   # past flat_radius x radius counts as flat, and has
-    thick_max: float = 0.5     # thick_max x radius
+    thick_k: float = 2.0       # a curved surface's thickness = thick_k / its largest normal
+    thick_min: float = 0.05    # change per unit length (at least thick_min x radius); a
+    flat_radius: float = 4.0   # radius of curvature past flat_radius x radius counts as
+    thick_max: float = 0.5     # flat, and has thick_max x radius
+    chord_k: float = 2.0       # a doubly convex surface (both principal radii below
+    chord_radius: float = 2.0  # chord_radius x radius): chord_k n.V / curvature along the view
     max_radius: float = 0.5    # screen radius clamp, a fraction of the larger image side
     far: float = FAR_DEFAULT   # depth beyond this is background
     mips: bool = True          # far samples read decimated depth levels
@@ -73,7 +75,7 @@ class Tuning:
     build_flags: str = ""      # extra build options of ssao_main (benchmarks)
 
     FITTED = ("intensity", "contrast", "radius_mult", "spacing", "thick_k", "thick_min",
-              "flat_radius", "thick_max")
+              "flat_radius", "thick_max", "chord_k", "chord_radius")
 
     def replace(self, **kw) -> "Tuning":
         """A copy with fields replaced (unknown names are a UsageError)."""
@@ -229,7 +231,9 @@ def param_record(tun: Tuning, radius: float, max_px: float, seed: int, intensity
     rec[o["PRM_THICK_K"]] = tun.thick_k
     rec[o["PRM_THICK_MIN"]] = tun.thick_min * radius
     rec[o["PRM_THICK_MAX"]] = tun.thick_max * radius
-    rec[o["PRM_THICK_FLAT"]] = tun.thick_k * tun.flat_radius * radius
+    rec[o["PRM_THICK_FLAT"]] = tun.flat_radius * radius
+    rec[o["PRM_CHORD_K"]] = tun.chord_k
+    rec[o["PRM_CHORD_R"]] = tun.chord_radius * radius
     return rec
 
 
@@ -249,9 +253,10 @@ def _check_tuning(tun: Tuning) -> None:
         raise UsageError(f"ssao: spacing must be in [0, 1], got {tun.spacing}")
     if tun.lanes not in (0, 8, 16):
         raise UsageError(f"ssao: lanes must be 0, 8 or 16, got {tun.lanes}")
-    if not 0 < tun.thick_min <= tun.thick_max or not tun.thick_k > 0 or not tun.flat_radius > 0:
-        raise UsageError("ssao: thickness needs 0 < thick_min <= thick_max, thick_k > 0 and "
-                         "flat_radius > 0")
+    if (not 0 < tun.thick_min <= tun.thick_max or not tun.thick_k > 0 or not tun.flat_radius > 0
+            or not tun.chord_k > 0 or not tun.chord_radius > 0):
+        raise UsageError("ssao: thickness needs 0 < thick_min <= thick_max, and thick_k, "
+                         "flat_radius, chord_k, chord_radius > 0")
 
 
 def _setting_cost(s: dict) -> float:

@@ -17,7 +17,8 @@ from .._ssao_shared import DEPTH_SIGMA, FAR_DEFAULT, LANES, MAX_LEVELS, MIP_Q, S
 
 f32 = np.float32
 PARAMS = dict(intensity=1.0, scale=0.0, bias=0.0, contrast=0.0, radius_mult=1.0, spacing=0.0,
-              thick_k=2.0, thick_min=0.05, flat_radius=4.0, thick_max=0.5, max_radius=0.5,
+              thick_k=2.0, thick_min=0.05, flat_radius=4.0, thick_max=0.5, chord_k=2.0,
+              chord_radius=2.0, max_radius=0.5,
               far=FAR_DEFAULT,
               mips=True)
 
@@ -118,29 +119,70 @@ def view_normals(normal, cam: dict, step: int = 1) -> np.ndarray:
         return np.where(ok[..., None], n / np.sqrt(nn)[..., None], 0.0).astype(np.float32)
 
 
-def curvature_thickness(z, n, cam: dict, k: float, tmin: float, tflat: float, tmax: float) -> np.ndarray:
-    """``k`` / the largest normal change per unit length towards a neighbour on the same
-    surface (within 14 degrees of the tangent plane), at least ``tmin``; ``tmax`` where
-    that is ``tflat`` or more (a flat surface)."""
+def curvature_thickness(z, n, cam: dict, k: float, tmin: float, flat: float, tmax: float,
+                        chord_k: float, chord_radius: float) -> np.ndarray:
+    """Thickness from curvature, at least ``tmin``. Where both principal curvatures are
+    positive with radii below ``chord_radius`` (a doubly convex surface): ``chord_k`` n.V
+    / kappa_V, the chord of the osculating circle of the surface's section through the
+    view ray, kappa_V = t.S t / t.t the normal curvature along the view vector's tangent
+    projection t = V - (n.V) n. The shape operator S is seen through differences along x
+    and y (central where both neighbours lie on the same surface, within 14 degrees of the
+    tangent plane; one-sided where one does), t = a dPx + b dPy by least squares, the
+    principal curvatures are the eigenvalues of G^-1 II (first and symmetrised second
+    fundamental forms of those differences). Elsewhere (planks, posts, walls) ``k`` / the
+    largest normal change per unit length towards a neighbour on the same surface;
+    ``tmax`` where its radius of curvature is ``flat`` or more."""
     h, w = z.shape
     ys, xs = np.mgrid[0:h, 0:w]
-    P = np.stack([z * (xs + 0.5 - cam["cx"]) / cam["fx"], z * (ys + 0.5 - cam["cy"]) / cam["fy"], z], -1)
-    k2 = np.zeros((h, w))
+    zz = z.astype(np.float64)
+    nn = n.astype(np.float64)
+    P = np.stack([zz * (xs + 0.5 - cam["cx"]) / cam["fx"], zz * (ys + 0.5 - cam["cy"]) / cam["fy"], zz], -1)
     have_n = (n != 0).any(-1)
-    for dy, dx in ((0, 1), (0, -1), (1, 0), (-1, 0)):
-        qy, qx = ys + dy, xs + dx
-        inside = (qy >= 0) & (qy < h) & (qx >= 0) & (qx < w)
-        qy, qx = np.clip(qy, 0, h - 1), np.clip(qx, 0, w - 1)
-        dP = P[qy, qx] - P
-        l2 = (dP * dP).sum(-1)
-        c2 = ((n[qy, qx] - n) ** 2).sum(-1) / np.maximum(l2, 1e-30)
-        pn = (dP * n).sum(-1)
-        ok = inside & (z > 0) & have_n & (z[qy, qx] > 0) & have_n[qy, qx] & (l2 > 0) & (pn * pn < 0.0625 * l2)
-        k2 = np.where(ok & (c2 > k2), c2, k2)
-    with np.errstate(divide="ignore"):
-        t = k / np.sqrt(np.where(k2 > 0, k2, 1.0))
-    t = np.where((k2 > 0) & (t < tflat), t, tmax)
-    return np.maximum(t, tmin).astype(np.float32)
+    k2 = np.zeros((h, w))
+    diffs = []
+    for axis in ((0, 1), (1, 0)):
+        dP = np.zeros((h, w, 3))
+        dn = np.zeros((h, w, 3))
+        any_ok = np.zeros((h, w), bool)
+        for sg in (1, -1):
+            qy, qx = ys + sg * axis[0], xs + sg * axis[1]
+            inside = (qy >= 0) & (qy < h) & (qx >= 0) & (qx < w)
+            qy, qx = np.clip(qy, 0, h - 1), np.clip(qx, 0, w - 1)
+            d = P[qy, qx] - P
+            l2 = (d * d).sum(-1)
+            pn = (d * nn).sum(-1)
+            ok = inside & (z > 0) & have_n & (z[qy, qx] > 0) & have_n[qy, qx] & (l2 > 0) & (pn * pn < 0.0625 * l2)
+            e = nn[qy, qx] - nn
+            c2 = (e * e).sum(-1) / np.maximum(l2, 1e-30)
+            k2 = np.where(ok & (c2 > k2), c2, k2)
+            dP += np.where(ok[..., None], sg * d, 0.0)
+            dn += np.where(ok[..., None], sg * e, 0.0)
+            any_ok |= ok
+        diffs.append((dP, dn, any_ok))
+    (ax, cx_, okx), (ay, cy_, oky) = diffs
+    V = -P / np.sqrt(np.maximum((P * P).sum(-1), 1e-30))[..., None]
+    nv = np.maximum((nn * V).sum(-1), 0.0)
+    t = V - nv[..., None] * nn
+    tt = (t * t).sum(-1)
+    gxx, gyy, gxy = (ax * ax).sum(-1), (ay * ay).sum(-1), (ax * ay).sum(-1)
+    tx, ty = (ax * t).sum(-1), (ay * t).sum(-1)
+    sx, sy = (cx_ * t).sum(-1), (cy_ * t).sum(-1)
+    bxx, byy = (cx_ * ax).sum(-1), (cy_ * ay).sum(-1)
+    bxy = 0.5 * ((cy_ * ax).sum(-1) + (cx_ * ay).sum(-1))
+    det = gxx * gyy - gxy * gxy
+    both = okx & oky & (det > 1e-4 * gxx * gyy)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        idet = 1.0 / np.where(both, det, 1.0)
+        kt = ((gyy * tx - gxy * ty) * sx + (gxx * ty - gxy * tx) * sy) * idet / np.maximum(tt, 1e-30)
+        hm = 0.5 * (gyy * bxx - 2.0 * gxy * bxy + gxx * byy) * idet
+        kg = (bxx * byy - bxy * bxy) * idet
+        kmin = hm - np.sqrt(np.maximum(hm * hm - kg, 0.0))
+        kap = np.where(tt > 1e-6, kt, hm)
+        chord = both & (kmin * chord_radius > 1.0) & (kap * chord_radius > 1.0)
+        t_c = chord_k * nv / np.where(chord, kap, 1.0)
+        t_o = k / np.sqrt(np.where(k2 > 0, k2, 1.0))
+    t_o = np.where((k2 > 0) & (k2 * flat * flat > 1.0), t_o, tmax)
+    return np.maximum(np.where(chord, t_c, t_o), tmin).astype(np.float32)
 
 
 def back_thickness(back, z, cam: dict, far: float, step: int = 1) -> np.ndarray:
@@ -367,8 +409,8 @@ def ssao(position, normal, *, samples: int = 16, radius: float = 1.0, depth=None
         t_buf = back_thickness(back_position, z, cam, far, step)
     else:
         t_buf = curvature_thickness(z, n, lcam, prm["thick_k"], prm["thick_min"] * radius,
-                                    prm["thick_k"] * prm["flat_radius"] * radius,
-                                    prm["thick_max"] * radius)
+                                    prm["flat_radius"] * radius, prm["thick_max"] * radius,
+                                    prm["chord_k"], prm["chord_radius"] * radius)
     max_px = prm["max_radius"] * max(h, w) / step
     nlev = len(depth_levels(z.shape[1], z.shape[0], max_px if prm["mips"] else 0.0)) - 1
     ao = occlusion(z, t_buf, n, lcam, radius, samples // 2, prm, max_px, nlev, noise_offsets(seed),
