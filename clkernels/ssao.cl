@@ -125,7 +125,9 @@ __kernel void ssao_thickness(__global float* restrict zt, __global const float* 
     float8 ax0 = 0.0f, ax1 = 0.0f, ax2 = 0.0f, bx0 = 0.0f, bx1 = 0.0f, bx2 = 0.0f;
     float8 ay0 = 0.0f, ay1 = 0.0f, ay2 = 0.0f, by0 = 0.0f, by1 = 0.0f, by2 = 0.0f;
     int8 okx = 0, oky = 0;
-    float8 k2 = 0.0f;  // the largest squared normal change per unit length
+    // the largest squared normal change per unit length, as a fraction cn / cl (no division
+    // per neighbour)
+    float8 cn = 0.0f, cl = 1.0f;
 #pragma unroll
     for (int k = 0; k < 4; k++) {
         int dx = (k == 0) - (k == 1), dy = (k == 2) - (k == 3);
@@ -142,8 +144,10 @@ __kernel void ssao_thickness(__global float* restrict zt, __global const float* 
         float8 l2 = d0 * d0 + d1 * d1 + d2 * d2, pn = d0 * n0 + d1 * n1 + d2 * n2;
         in &= (l2 > 0.0f) & (pn * pn < 0.0625f * l2);
         float8 f0 = m0 - u0, f1 = m1 - u1, f2 = m2 - u2;
-        float8 c2 = (f0 * f0 + f1 * f1 + f2 * f2) / V8_MAX(l2, (float8)(1e-30f));
-        k2 = (in & (c2 > k2)) ? c2 : k2;
+        float8 fn = f0 * f0 + f1 * f1 + f2 * f2;
+        int8 up = in & (fn * cl > cn * l2);
+        cn = up ? fn : cn;
+        cl = up ? l2 : cl;
         float8 sg = in ? (float8)((k & 1) ? -1.0f : 1.0f) : (float8)(0.0f);
         float8 e0 = sg * f0, e1 = sg * f1, e2 = sg * f2;
         if (k < 2) {
@@ -154,41 +158,58 @@ __kernel void ssao_thickness(__global float* restrict zt, __global const float* 
             oky |= in;
         }
     }
-    // the normal differences in view space
-    float8 cx0 = cam[CAM_ROT] * bx0 + cam[CAM_ROT + 1] * bx1 + cam[CAM_ROT + 2] * bx2;
-    float8 cx1 = cam[CAM_ROT + 3] * bx0 + cam[CAM_ROT + 4] * bx1 + cam[CAM_ROT + 5] * bx2;
-    float8 cx2 = cam[CAM_ROT + 6] * bx0 + cam[CAM_ROT + 7] * bx1 + cam[CAM_ROT + 8] * bx2;
-    float8 cy0 = cam[CAM_ROT] * by0 + cam[CAM_ROT + 1] * by1 + cam[CAM_ROT + 2] * by2;
-    float8 cy1 = cam[CAM_ROT + 3] * by0 + cam[CAM_ROT + 4] * by1 + cam[CAM_ROT + 5] * by2;
-    float8 cy2 = cam[CAM_ROT + 6] * by0 + cam[CAM_ROT + 7] * by1 + cam[CAM_ROT + 8] * by2;
-    // V = -p / |p|, n.V, t = V - (n.V) n (not normalised: kappa_V divides by t.t)
-    float8 il = 1.0f / V8_SQRT(V8_MAX(p0 * p0 + p1 * p1 + z * z, (float8)(1e-30f)));
-    float8 v0 = -p0 * il, v1 = -p1 * il, v2 = -z * il;
-    float8 nv = V8_MAX(n0 * v0 + n1 * v1 + n2 * v2, (float8)(0.0f));
-    float8 t0 = v0 - nv * n0, t1 = v1 - nv * n1, t2 = v2 - nv * n2;
-    float8 tt = t0 * t0 + t1 * t1 + t2 * t2;
-    float8 gxx = ax0 * ax0 + ax1 * ax1 + ax2 * ax2, gyy = ay0 * ay0 + ay1 * ay1 + ay2 * ay2;
-    float8 gxy = ax0 * ay0 + ax1 * ay1 + ax2 * ay2;
-    float8 tx = ax0 * t0 + ax1 * t1 + ax2 * t2, ty = ay0 * t0 + ay1 * t1 + ay2 * t2;
-    float8 sx = cx0 * t0 + cx1 * t1 + cx2 * t2, sy = cy0 * t0 + cy1 * t1 + cy2 * t2;
-    float8 det = gxx * gyy - gxy * gxy;
-    int8 both = okx & oky & (det > 1e-4f * gxx * gyy);
-    float8 idet = 1.0f / (both ? det : (float8)(1.0f));
-    float8 al = (gyy * tx - gxy * ty) * idet, be = (gxx * ty - gxy * tx) * idet;
-    // second fundamental form (symmetrised), mean curvature hm, Gaussian curvature kg, the
-    // smaller principal curvature kmin; hm stands in for kappa_V in a view straight on
-    float8 bxx = cx0 * ax0 + cx1 * ax1 + cx2 * ax2, byy = cy0 * ay0 + cy1 * ay1 + cy2 * ay2;
-    float8 bxy = 0.5f * (cy0 * ax0 + cy1 * ax1 + cy2 * ax2 + cx0 * ay0 + cx1 * ay1 + cx2 * ay2);
-    float8 hm = 0.5f * (gyy * bxx - 2.0f * gxy * bxy + gxx * byy) * idet;
-    float8 kg = (bxx * byy - bxy * bxy) * idet;
-    float8 kmin = hm - V8_SQRT(V8_MAX(hm * hm - kg, (float8)(0.0f)));
-    float8 kt = (al * sx + be * sy) / V8_MAX(tt, (float8)(1e-30f));
-    float8 kap = tt > 1e-6f ? kt : hm;
-    float cr = prm[PRM_CHORD_R], fl = prm[PRM_THICK_FLAT];
-    int8 chord = both & (kmin * cr > 1.0f) & (kap * cr > 1.0f);
-    float8 tc = prm[PRM_CHORD_K] * nv / (chord ? kap : (float8)(1.0f));
-    float8 to = prm[PRM_THICK_K] / V8_SQRT(k2 > 0.0f ? k2 : (float8)(1.0f));
-    to = ((k2 > 0.0f) & (k2 * (fl * fl) > 1.0f)) ? to : (float8)(prm[PRM_THICK_MAX]);
+    float cr = prm[PRM_CHORD_R], icr = 1.0f / cr, fl = prm[PRM_THICK_FLAT];
+    // a doubly convex surface bends by at least its smaller principal curvature towards
+    // every neighbour, so the chord is only looked for where the largest normal change is
+    // at least half of 1 / the chord radius (the rest of the work skips flat surfaces)
+    int8 pre = okx & oky & (cn * (4.0f * cr * cr) > cl);
+    int8 chord = (int8)(0);
+    float8 tc = 0.0f;
+    int4 p4 = pre.lo | pre.hi;
+    int2 p2 = p4.lo | p4.hi;
+    if (p2.x | p2.y) {
+        // the normal differences in view space
+        float8 cx0 = cam[CAM_ROT] * bx0 + cam[CAM_ROT + 1] * bx1 + cam[CAM_ROT + 2] * bx2;
+        float8 cx1 = cam[CAM_ROT + 3] * bx0 + cam[CAM_ROT + 4] * bx1 + cam[CAM_ROT + 5] * bx2;
+        float8 cx2 = cam[CAM_ROT + 6] * bx0 + cam[CAM_ROT + 7] * bx1 + cam[CAM_ROT + 8] * bx2;
+        float8 cy0 = cam[CAM_ROT] * by0 + cam[CAM_ROT + 1] * by1 + cam[CAM_ROT + 2] * by2;
+        float8 cy1 = cam[CAM_ROT + 3] * by0 + cam[CAM_ROT + 4] * by1 + cam[CAM_ROT + 5] * by2;
+        float8 cy2 = cam[CAM_ROT + 6] * by0 + cam[CAM_ROT + 7] * by1 + cam[CAM_ROT + 8] * by2;
+        float8 gxx = ax0 * ax0 + ax1 * ax1 + ax2 * ax2, gyy = ay0 * ay0 + ay1 * ay1 + ay2 * ay2;
+        float8 gxy = ax0 * ay0 + ax1 * ay1 + ax2 * ay2;
+        float8 det = gxx * gyy - gxy * gxy;
+        int8 both = okx & oky & (det > 1e-4f * gxx * gyy);
+        float8 idet = 1.0f / (both ? det : (float8)(1.0f));
+        // second fundamental form (symmetrised), mean curvature hm, Gaussian curvature kg (the
+        // principal curvatures are hm -+ sqrt(hm^2 - kg)); hm stands in for kappa_V in a view
+        // straight on
+        float8 bxx = cx0 * ax0 + cx1 * ax1 + cx2 * ax2, byy = cy0 * ay0 + cy1 * ay1 + cy2 * ay2;
+        float8 bxy = 0.5f * (cy0 * ax0 + cy1 * ax1 + cy2 * ax2 + cx0 * ay0 + cx1 * ay1 + cx2 * ay2);
+        float8 hm = 0.5f * (gyy * bxx - 2.0f * gxy * bxy + gxx * byy) * idet;
+        float8 kg = (bxx * byy - bxy * bxy) * idet;
+        // kmin = hm - sqrt(hm^2 - kg) > 1 / chord radius, without the square root
+        float8 hr = hm - icr;
+        chord = pre & both & (hr > 0.0f) & (hr * hr > hm * hm - kg);
+        int4 c4 = chord.lo | chord.hi;
+        int2 c2 = c4.lo | c4.hi;
+        if (c2.x | c2.y) {  // the chord, for the few pixels on doubly convex surfaces
+            // V = -p / |p|, n.V, t = V - (n.V) n (not normalised: kappa_V divides by t.t)
+            float8 il = 1.0f / V8_SQRT(V8_MAX(p0 * p0 + p1 * p1 + z * z, (float8)(1e-30f)));
+            float8 v0 = -p0 * il, v1 = -p1 * il, v2 = -z * il;
+            float8 nv = V8_MAX(n0 * v0 + n1 * v1 + n2 * v2, (float8)(0.0f));
+            float8 t0 = v0 - nv * n0, t1 = v1 - nv * n1, t2 = v2 - nv * n2;
+            float8 tt = t0 * t0 + t1 * t1 + t2 * t2;
+            float8 tx = ax0 * t0 + ax1 * t1 + ax2 * t2, ty = ay0 * t0 + ay1 * t1 + ay2 * t2;
+            float8 sx = cx0 * t0 + cx1 * t1 + cx2 * t2, sy = cy0 * t0 + cy1 * t1 + cy2 * t2;
+            float8 al = (gyy * tx - gxy * ty) * idet, be = (gxx * ty - gxy * tx) * idet;
+            float8 kt = (al * sx + be * sy) / V8_MAX(tt, (float8)(1e-30f));
+            float8 kap = tt > 1e-6f ? kt : hm;
+            chord &= kap > icr;
+            tc = prm[PRM_CHORD_K] * nv / (chord ? kap : (float8)(1.0f));
+        }
+    }
+    int8 bent = (cn > 0.0f) & (cn * (fl * fl) > cl);
+    float8 to = bent ? prm[PRM_THICK_K] * V8_SQRT(cl / (bent ? cn : (float8)(1.0f))) : (float8)(prm[PRM_THICK_MAX]);
     float8 t = chord ? tc : to;
     t = V8_MAX(t, (float8)(prm[PRM_THICK_MIN]));
     float a[8] = {t.s0, t.s1, t.s2, t.s3, t.s4, t.s5, t.s6, t.s7};

@@ -178,7 +178,10 @@ def curvature_thickness(z, n, cam: dict, k: float, tmin: float, flat: float, tma
         kg = (bxx * byy - bxy * bxy) * idet
         kmin = hm - np.sqrt(np.maximum(hm * hm - kg, 0.0))
         kap = np.where(tt > 1e-6, kt, hm)
-        chord = both & (kmin * chord_radius > 1.0) & (kap * chord_radius > 1.0)
+        # a doubly convex surface bends by at least kmin towards every neighbour: the chord
+        # is only looked for where the largest normal change is at least half 1 / chord_radius
+        pre = k2 * (4.0 * chord_radius * chord_radius) > 1.0
+        chord = pre & both & (kmin * chord_radius > 1.0) & (kap * chord_radius > 1.0)
         t_c = chord_k * nv / np.where(chord, kap, 1.0)
         t_o = k / np.sqrt(np.where(k2 > 0, k2, 1.0))
     t_o = np.where((k2 > 0) & (k2 * flat * flat > 1.0), t_o, tmax)
