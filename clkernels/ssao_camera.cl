@@ -45,10 +45,9 @@ inline uint fit_hash(uint x) {  // PCG output function (O'Neill), as aotrace.cl
 // has_depth = 0: the sign and slope sums. has_depth = 1 (world-space P + planar depth)
 // with want_pairs: random pixel pairs, sum num den and sum den^2, where for pixel pairs
 // |dP|^2 - dz^2 = |d(z u'), d(z v')|^2 / f^2 (see focal_from_world_positions).
-// full_max: the largest depth of every pixel, not only of the subset.
 __kernel void ssao_fit_sums(__global const float* restrict pos, int pch,
                             __global const float* restrict depth, int has_depth, int want_pairs,
-                            int w, int h, int stride, int full_max, float far,
+                            int w, int h, int stride, float far,
                             __global float* restrict part) {
     int g = get_global_id(0);
     if (g >= FIT_ITEMS) return;
@@ -58,15 +57,6 @@ __kernel void ssao_fit_sums(__global const float* restrict pos, int pch,
         for (int k = 0; k < 9; k++) acc[s][k] = 0.0f;
     for (int s = 0; s < 2; s++)
         for (int k = 0; k < 4; k++) o[s][k] = 0.0f;
-    for (int y = g; full_max && y < h; y += FIT_ITEMS) {
-        for (int x = 0; x < w; x++) {
-            int i = y * w + x;
-            float z = has_depth ? depth[i] : pos[i * pch + 2];
-            float az = S_FABS(z);
-            int s = z < 0.0f;
-            if (!S_BACKGROUND(az, far)) zmax[s] = S_FMAX(zmax[s], az);
-        }
-    }
     for (int y = g * stride; y < h; y += FIT_ITEMS * stride) {
         for (int x = 0; x < w; x += stride) {
             int i = y * w + x;
@@ -183,7 +173,7 @@ __kernel void ssao_fit_solve(__global const float* restrict part, int has_depth,
     for (int k = 0; k < 12; k++) cam[CAM_ROT + k] = 0.0f;
     cam[CAM_ROT] = sx; cam[CAM_ROT + 4] = sy; cam[CAM_ROT + 8] = sz;
     cam[CAM_FULL] = fx; cam[CAM_FULL + 1] = fy; cam[CAM_FULL + 2] = cx; cam[CAM_FULL + 3] = cy;
-    // low-res pixel i sits on full-res pixel 2i (Camera.half)
+    // low-res pixel i sits on full-res pixel 2i
     cam[CAM_HALF] = 0.5f * fx; cam[CAM_HALF + 1] = 0.5f * fy;
     cam[CAM_HALF + 2] = 0.5f * cx + 0.25f; cam[CAM_HALF + 3] = 0.5f * cy + 0.25f;
     cam[CAM_ZMAX] = zmax[s] > 0.0f ? zmax[s] : 1.0f;

@@ -30,6 +30,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from .._ssao_shared import FAR_DEFAULT
 from ..errors import UsageError
 from ..image import DeviceImage
 from ..runtime import Device, kernel_dir
@@ -39,7 +40,6 @@ FIT_P1 = 22         # floats each writes in the first reduction (layout: ssao_ca
 FIT_P2 = 16         # ... and in the rigid fit's
 FIT_PAIRS = 64      # pixel pairs each draws for the world-space focal length
 FIT_PIXELS = 20000  # pixels a fit reads (a strided subset)
-FAR_DEFAULT = 1e9   # depths at/after this (Blender writes 1e10 for sky) are background
 
 
 @lru_cache(maxsize=None)
@@ -80,11 +80,6 @@ class Camera:
     rot: np.ndarray
     trans: np.ndarray
 
-    def half(self) -> "Camera":
-        """The camera of the half-resolution level: low-res pixel i sits on full-res pixel
-        2i, so x_lo + 0.5 - cx' = (2 x_lo + 0.5 - cx) / 2."""
-        return Camera(self.fx / 2, self.fy / 2, self.cx / 2 + 0.25, self.cy / 2 + 0.25,
-                      self.rot, self.trans)
 
 
 def focal_from_fov(fov_y: float, height: int) -> float:
@@ -217,31 +212,8 @@ def fit_camera(position: np.ndarray, depth: np.ndarray | None, far: float = FAR_
     return cam
 
 
-def camera_record(cam: Camera, zmax: float = 1.0) -> np.ndarray:
-    """The camera record the kernels read (``CAM_N`` float32): transform, intrinsics of
-    the full and the half level, the largest depth, status 1."""
-    o = cam_offsets()
-    lo = cam.half()
-    rec = np.zeros(o["CAM_N"], np.float32)
-    rec[o["CAM_ROT"]:o["CAM_ROT"] + 9] = np.asarray(cam.rot, np.float64).ravel()
-    rec[o["CAM_TRANS"]:o["CAM_TRANS"] + 3] = cam.trans
-    rec[o["CAM_FULL"]:o["CAM_FULL"] + 4] = (cam.fx, cam.fy, cam.cx, cam.cy)
-    rec[o["CAM_HALF"]:o["CAM_HALF"] + 4] = (lo.fx, lo.fy, lo.cx, lo.cy)
-    rec[o["CAM_ZMAX"]], rec[o["CAM_STATUS"]] = zmax, 1.0
-    return rec
-
-
-def camera_from_record(rec: np.ndarray, level: int = 0) -> Camera:
-    """The :class:`Camera` of a camera record (``level`` 1: the half-resolution one)."""
-    o = cam_offsets()
-    r = np.asarray(rec, np.float64)
-    k = o["CAM_HALF"] if level else o["CAM_FULL"]
-    return Camera(r[k], r[k + 1], r[k + 2], r[k + 3], r[o["CAM_ROT"]:o["CAM_ROT"] + 9].reshape(3, 3),
-                  r[o["CAM_TRANS"]:o["CAM_TRANS"] + 3])
-
-
 def fit_camera_device(dev: Device, pos: DeviceImage, depth: DeviceImage | None, far: float,
-                      fov_y: float | None, full_max: bool = False) -> DeviceImage:
+                      fov_y: float | None) -> DeviceImage:
     """:func:`fit_camera` on the device, for a G-buffer already there: two small
     reductions and one-work-item solves write the camera record into a device buffer;
     nothing is downloaded, so a pipeline's queue never waits for the host. The same fits
@@ -249,7 +221,7 @@ def fit_camera_device(dev: Device, pos: DeviceImage, depth: DeviceImage | None, 
     length from hashed pixel pairs; the rotation by Horn's quaternion method instead of an
     SVD), so the camera agrees with the host fit to float precision, not bit for bit. A
     degenerate buffer gives a status other than 1 (the kernels then write AO 1) where the
-    host fit raises. ``full_max``: the largest depth of every pixel, not of the subset."""
+    host fit raises."""
     h, w = pos.height, pos.width
     stride = max(1, int(math.sqrt(h * w / FIT_PIXELS)))
     f_given = focal_from_fov(float(fov_y), h) if fov_y is not None else -1.0
@@ -261,7 +233,7 @@ def fit_camera_device(dev: Device, pos: DeviceImage, depth: DeviceImage | None, 
     opt = fit_options()
     dev.launch(dev.kernel("ssao_camera.cl", "ssao_fit_sums", opt), *grid, pos.buffer,
                np.int32(pos.channels), dbuf, np.int32(has_depth), np.int32(has_depth and f_given <= 0),
-               np.int32(w), np.int32(h), np.int32(stride), np.int32(full_max), np.float32(far),
+               np.int32(w), np.int32(h), np.int32(stride), np.float32(far),
                part.buffer, label="ssao_fit")
     dev.launch(dev.kernel("ssao_camera.cl", "ssao_fit_solve", opt), (1,), (64,), part.buffer,
                np.int32(has_depth), np.float32(f_given), np.int32(w), np.int32(h), cam.buffer,

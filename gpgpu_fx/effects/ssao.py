@@ -308,9 +308,9 @@ def auto_quality(position, normal, *, error_budget: float = 0.03, **kw) -> dict:
     zs = as_numpy(small["depth"] if small["depth"] is not None else ps)
     zs = np.abs(zs if zs.ndim == 2 else zs[..., 2])  # |z|: a -z camera's depth is negative
     fg = ~background(zs, tuning().far)
-    ref = as_numpy(ssao(ps, ns, samples=32, blur=2, **small))
     if not fg.any():
         return dict(samples=4, half_res=True, blur=0, estimated_rmse=0.0, k=k)
+    ref = as_numpy(ssao(ps, ns, samples=32, blur=2, **small))
     for s in sorted(_AUTO_SETTINGS, key=_setting_cost):
         est = as_numpy(ssao(ps, ns, samples=s["samples"], half_res=s["half_res"], blur=s["blur"], **small))
         err = float(np.sqrt(np.mean((est[fg] - ref[fg]) ** 2)))
