@@ -131,8 +131,6 @@ def _main(argv: list[str] | None) -> int:
         if rest and (isinstance(exc, BuildError) or os.environ.get("GPGPU_FX_DEBUG")):
             print(rest, file=sys.stderr)  # a build log is the one multi-line error worth showing
         return exc.exit_code
-    except KeyboardInterrupt:
-        raise
     except RecursionError as exc:  # a pathological input nested too deep
         print(f"{PROG}: error: input nested too deeply ({exc})", file=sys.stderr)
         return 2

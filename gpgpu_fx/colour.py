@@ -16,15 +16,8 @@ DISPLAY = "sRGB"  # the display encoding edges are found on when the input's col
 
 def colorspace_of(image) -> str | None:
     """The ``oiio:ColorSpace`` an image carries in ``.meta`` (an :class:`~gpgpu_fx.io.Image`
-    from :func:`~gpgpu_fx.read_image`, or a DeviceImage's meta dict), None when untagged."""
-    meta = getattr(image, "meta", None)
-    attrs = getattr(meta, "attributes", None)
-    if attrs is None and isinstance(meta, dict):
-        attrs = meta.get("attributes", meta)
-    v = (attrs or {}).get("oiio:ColorSpace")
-    if isinstance(v, tuple):
-        v = v[-1]
-    return str(v) if v else None
+    from :func:`~gpgpu_fx.read_image`, or a DeviceImage uploaded from one), None when untagged."""
+    return getattr(getattr(image, "meta", None), "colorspace", None)
 
 
 def display_referred(arr: np.ndarray, colorspace: str) -> np.ndarray:

@@ -28,6 +28,7 @@ Channel selectors (a comma-separated string or a list):
 from __future__ import annotations
 
 import errno
+import glob
 import os
 import re
 import secrets
@@ -185,9 +186,14 @@ def check_regular(path: str | os.PathLike, action: str = "read") -> None:
         raise ImageIOError(f"cannot {action} {path}: it is {kind}, not a regular file; give an image file")
 
 
+def _first_line(text: str, default: str) -> str:
+    """The first line of an OpenImageIO error text (read once: reading clears it), or ``default``."""
+    lines = text.strip().splitlines()
+    return lines[0] if lines else default
+
+
 def _fail_open(path: Path) -> ImageIOError:
-    msg = oiio.geterror().strip().splitlines()
-    detail = msg[0] if msg else "unknown error"
+    detail = _first_line(oiio.geterror(), "unknown error")
     if "could not find a format reader" in detail or "not a valid" in detail.lower():
         detail = "not a readable image (damaged, truncated or of an unknown format)"
     return ImageIOError(f"cannot read {path}: {detail}")
@@ -407,8 +413,8 @@ def read_image(path: str | os.PathLike, channels: str | Sequence[str] | None = N
         for b, e in _runs(idx):
             px = inp.read_image(pi, 0, b, e, fmt)
             if px is None:
-                msg = (inp.geterror() or oiio.geterror()).strip().splitlines()
-                raise ImageIOError(f"cannot read {path}: {msg[0] if msg else 'damaged pixel data'}")
+                detail = _first_line(inp.geterror() or oiio.geterror(), "damaged pixel data")
+                raise ImageIOError(f"cannot read {path}: {detail}")
             px = np.asarray(px)
             if px.ndim == 2:
                 px = px[:, :, None]
@@ -747,7 +753,7 @@ def clean_stale_temps(path: str | os.PathLike) -> int:
     if not p.parent.is_dir():
         return 0
     n = 0
-    for t in p.parent.glob(f".{glob_escape(p.name)}.{TEMP_MARK}-*"):
+    for t in p.parent.glob(f".{glob.escape(p.name)}.{TEMP_MARK}-*"):
         m = _TEMP_RX.match(t.name)
         if m is None or m.group("host") != _HOST:
             continue
@@ -760,10 +766,6 @@ def clean_stale_temps(path: str | os.PathLike) -> int:
         except OSError:
             pass
     return n
-
-
-def glob_escape(name: str) -> str:
-    return re.sub(r"([*?\[])", r"[\1]", name)
 
 
 def _reason(exc: OSError) -> str:
@@ -895,8 +897,7 @@ def _encode(target: Path, name: str, prepared: list) -> None:
         raise UsageError(f"cannot write {target}: {oiio.geterror().strip() or 'unknown image format'}")
 
     def failed() -> ImageIOError:
-        msg = out.geterror().strip().splitlines()
-        return ImageIOError(f"cannot write {target}: {msg[0] if msg else 'the writer failed'}")
+        return ImageIOError(f"cannot write {target}: {_first_line(out.geterror(), 'the writer failed')}")
 
     multi = len(prepared) > 1
     if multi and not out.supports("multiimage"):
@@ -926,7 +927,7 @@ def _verify_image(target: Path, prepared: list):
         inp = oiio.ImageInput.open(tmp, config)
         if not inp:
             raise ImageIOError(f"cannot write {target}: the written file does not read back "
-                               f"({oiio.geterror().strip().splitlines()[0] if oiio.geterror() else 'unreadable'})")
+                               f"({_first_line(oiio.geterror(), 'unreadable')})")
         try:
             for k, (spec, _) in enumerate(prepared):
                 if not inp.seek_subimage(k, 0):

@@ -248,11 +248,13 @@ class Device:
         *args,
         wait_for=None,
         label: str | None = None,
+        global_offset: Sequence[int] | None = None,
     ) -> "cl.Event":
         """Enqueue ``kernel``, padding ``global_size`` up to a multiple of ``local_size``.
 
         Kernels guard against the padded work-items with the true sizes they get as
         arguments. The event is recorded by any active :meth:`record` block.
+        ``global_offset``: the first work-item's global id (a slice of a launch).
         """
         if local_size is not None:
             global_size = tuple(
@@ -264,7 +266,8 @@ class Device:
         with self._lock:
             kernel.set_args(*args)
             evt = cl.enqueue_nd_range_kernel(
-                self.queue, kernel, global_size, local_size, wait_for=wait_for
+                self.queue, kernel, global_size, local_size, wait_for=wait_for,
+                global_work_offset=global_offset,
             )
             if self._held:
                 self._reap()
@@ -300,21 +303,13 @@ class Device:
             return [self.launch(kernel, global_size, local_size, *args, label=label)]
         per = -(-steps // n) * ls[-1]
         events: list = []
-        with self._lock:
-            kernel.set_args(*args)
         for start in range(0, gs[-1], per):
             if events:
                 self.wait(events[-1])
             size = [*gs[:-1], min(per, gs[-1] - start)]
-            size = [-(-g // l) * l for g, l in zip(size, ls)]
             offset = [0] * (len(gs) - 1) + [start]
-            with self._lock:
-                evt = cl.enqueue_nd_range_kernel(self.queue, kernel, size,
-                                                 ls if local_size is not None else None,
-                                                 global_work_offset=offset)
-            for rec in self._recorders:
-                rec.append((label or kernel.function_name, evt))
-            events.append(evt)
+            events.append(self.launch(kernel, size, local_size, *args, label=label,
+                                      global_offset=offset))
         return events
 
     def wait(self, event: "cl.Event") -> None:

@@ -9,8 +9,6 @@ Placeholders (exactly one per pattern):
 Frame sets: ``7``, ``1-100``, ``1-100x2`` (every second frame: 1, 3, ..., 99),
 ``1-100y2`` (the frames ``x2`` skips), ``10-1`` (the same frames as ``1-10``), and comma
 lists of those, ``1,5,10-20``. Frames are integers (negative ones too: ``-5--1``).
-
-Help text for commands: :data:`HELP`.
 """
 
 from __future__ import annotations
@@ -20,10 +18,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import UsageError
-
-HELP = ("frame patterns as oiiotool: # is four digits (shot.#.exr = shot.0007.exr), @ one "
-        "digit (shot.@@@.exr = shot.007.exr), or printf %04d; frame sets 1-100, 1-100x2 "
-        "(every second), 1,5,10-20")
 
 _PLACEHOLDER = re.compile(r"[#@]+|%0?(\d*)d")
 _RANGE = re.compile(r"^(-?\d+)(?:-(-?\d+)(?:([xy])(\d+))?)?$")
