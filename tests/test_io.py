@@ -161,3 +161,28 @@ def test_output_has_default_permissions(tmp_path):
     umask = os.umask(0)
     os.umask(umask)
     assert (tmp_path / "p.png").stat().st_mode & 0o777 == 0o666 & ~umask
+
+
+def test_written_file_that_does_not_read_back_is_one_clear_error(tmp_path, monkeypatch):
+    """The read-back check: a written file OpenImageIO cannot open again is an ImageIOError
+    naming the output (not an exception from formatting OpenImageIO's error), the old file
+    stays and no temporary is left."""
+    import gpgpu_fx.io as gio
+
+    out = tmp_path / "o.exr"
+    gpgpu_fx.write_image(out, np.zeros((4, 5, 3), np.float32))
+    before = out.read_bytes()
+
+    real_open = gio.oiio.ImageInput.open
+
+    class Unreadable:  # fails as OpenImageIO does, leaving its error message to read
+        @staticmethod
+        def open(*a, **k):
+            return real_open(str(tmp_path / "no-such-file.exr"))
+
+    monkeypatch.setattr(gio.oiio, "ImageInput", Unreadable)
+    with pytest.raises(ImageIOError, match=r"o\.exr: the written file does not read back"):
+        gpgpu_fx.write_image(out, np.ones((4, 5, 3), np.float32))
+    monkeypatch.undo()
+    assert out.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["o.exr"]
