@@ -139,6 +139,11 @@ def write_json(rows: list[BenchRecord], ctx: BenchContext, path: str | Path) -> 
     atomic_write_text(path, json.dumps(data, indent=1, default=float))  # whole or untouched
 
 
+def _time(r: "BenchRecord"):
+    """A row's time on the charts: device time, else end to end."""
+    return r.device_ms if r.device_ms is not None else r.e2e_ms
+
+
 def _finite(v) -> bool:
     return v is not None and isinstance(v, (int, float)) and math.isfinite(v)
 
@@ -190,7 +195,7 @@ def chart(rows: list[BenchRecord], ctx: BenchContext, path: str | Path) -> list[
         # another frame size (a speed row at 720p, say) are not settings of this chart:
         # plotting them would put them on the Pareto front unfairly
         er = [r for r in rows if r.effect == eff and _same_size(r, ctx)]
-        timed = lambda r: _finite(r.device_ms if r.device_ms is not None else r.e2e_ms)  # noqa: E731
+        timed = lambda r: _finite(_time(r))  # noqa: E731
         names = list(dict.fromkeys(r.error_name for r in er if _finite(r.error) and timed(r)))
         out = [[r for r in er if r.error_name == n and (timed(r) or r.extra.get("peer_line"))]
                for n in names] or [er]
@@ -200,10 +205,9 @@ def chart(rows: list[BenchRecord], ctx: BenchContext, path: str | Path) -> list[
 
     def draw(ax, eff: str, er: list[BenchRecord]) -> None:
         up = any(r.higher_is_better for r in er)
-        timed = [r for r in er if _finite(r.device_ms if r.device_ms is not None else r.e2e_ms)]
+        timed = [r for r in er if _finite(_time(r))]
         scored = [r for r in timed if _finite(r.error)]
-        when = lambda r: r.device_ms if r.device_ms is not None else r.e2e_ms  # noqa: E731
-        pts = [(when(r), r.error) for r in scored]
+        pts = [(_time(r), r.error) for r in scored]
         front = set(pareto([(t, -e if up else e) for t, e in pts]))
         grouped = any(r.group for r in scored)
         colors = plt.get_cmap("tab10" if grouped else "tab20").colors
@@ -227,7 +231,7 @@ def chart(rows: list[BenchRecord], ctx: BenchContext, path: str | Path) -> list[
         # peers timed without an error of this measure: ticks along the time axis
         rug = [r for r in timed if not _finite(r.error)]
         if rug:
-            ax.plot([when(r) for r in rug], [0] * len(rug), "|", color="dimgray", ms=14,
+            ax.plot([_time(r) for r in rug], [0] * len(rug), "|", color="dimgray", ms=14,
                     transform=ax.get_xaxis_transform(),
                     label=f"{len(rug)} baseline(s) timed without this error (bench table)")
         if grouped:
@@ -253,7 +257,7 @@ def chart(rows: list[BenchRecord], ctx: BenchContext, path: str | Path) -> list[
         names = {r.error_name for r in er if r.error_name and _finite(r.error)}
         ax.set_ylabel((" / ".join(sorted(names)) or "error") + ("  (up = better)" if up else "  (down = better)"))
         ax.set_title(f"{eff}: speed vs accuracy ({ctx.width}x{ctx.height})", fontsize=10)
-        ts = [when(r) for r in timed]
+        ts = [_time(r) for r in timed]
         if ts and min(ts) > 0 and max(ts) / max(min(ts), 1e-9) > 20:
             ax.set_xscale("log")
         ax.grid(alpha=0.3)
@@ -279,7 +283,7 @@ def chart(rows: list[BenchRecord], ctx: BenchContext, path: str | Path) -> list[
     def has_damage(eff: str) -> bool:
         return any(r.effect == eff and _finite(r.extra.get("damage_lsb")) for r in rows)
 
-    def effect_figure(eff: str, fig, cells) -> None:
+    def effect_figure(eff: str, cells) -> None:
         # one row of panels per error measure, the damage panel beside the first
         for k, er in enumerate(panels(eff)):
             draw(cells[k][0], eff, er)
@@ -295,7 +299,7 @@ def chart(rows: list[BenchRecord], ctx: BenchContext, path: str | Path) -> list[
         row = 0
         for eff in effects:
             k, c = shape(eff)
-            effect_figure(eff, fig, axes[row:row + k])
+            effect_figure(eff, axes[row:row + k])
             for r in range(row, row + k):
                 if c == 1 or r > row:
                     axes[r][1].set_visible(False)
@@ -306,7 +310,7 @@ def chart(rows: list[BenchRecord], ctx: BenchContext, path: str | Path) -> list[
         k, c = shape(eff)
         fig, axes = plt.subplots(k, c, figsize=(10 if c == 1 else 15, 5 * k), squeeze=False,
                                  layout="constrained")  # room for the legends beside the axes
-        effect_figure(eff, fig, axes)
+        effect_figure(eff, axes)
         for r in range(1, k):
             if c == 2:
                 axes[r][1].set_visible(False)

@@ -108,7 +108,7 @@ def _passes(src: DeviceImage, depth: DeviceImage | None, threshold: float, edges
     h, w, ch = src.height, src.width, src.channels
     opts = _options(pix, ch, edges, mode)
     loc = (_local(dev),)
-    i32, u32 = np.int32, np.uint32
+    i32 = np.int32
     temps: list = []
 
     def plane(shape, dtype) -> DeviceImage:

@@ -45,7 +45,6 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import math
-import weakref
 from dataclasses import dataclass
 from typing import Any, Literal
 
@@ -58,7 +57,7 @@ from ..errors import UsageError
 from ..image import DeviceImage
 from ..registry import register
 from ..runtime import Device, chunk_grid, cl, get_device
-from .noise import _row_grid
+from .noise import _cached, _const_buffer, _row_grid
 
 NoiseType = Literal["value", "value_cubic", "perlin", "opensimplex2", "opensimplex2s",
                     "cellular"]
@@ -354,8 +353,8 @@ class Noise:
         wtype = self.warp_type if self.warp != "none" else "value"
         if warp_only:
             opts = procedural_defines("value", wtype, "none", self.warp, self.tileable, dims, True)
-        elif name == "proc_accumulate":
-            opts = procedural_defines("value", "value", self.fractal, "none", False, dims)
+        elif name == "proc_accumulate":  # independent of the dimension: one build for both
+            opts = procedural_defines("value", "value", self.fractal, "none", False)
         else:
             opts = procedural_defines(self.type, wtype, self.fractal, self.warp, self.tileable,
                                       dims)
@@ -408,30 +407,20 @@ class Noise:
         out = DeviceImage.empty(shape, np.float32, dev, host_backed=True)
         amp = dev.alloc(4 * n)
         g, l, chunk = chunk_grid(n, dev)
-        vals = []  # zero-copy wraps of host arrays: kept until their launches have run
+        fold = self._kernel(dev, "proc_accumulate", dims)
         for o in range(len(plan)):
-            vals.append(DeviceImage.from_numpy(octave(o).reshape(1, -1), dev))
-            ev = dev.launch(self._kernel(dev, "proc_accumulate", dims), g, l, out.buffer, amp,
-                            vals[-1].buffer, np.int32(n), np.int32(chunk), np.int32(o),
-                            self._fp(len(plan)), label="noise cellular octave")
-        ev.wait()
-        dev.release(amp, 4 * n)
+            # a dropped zero-copy image's host array is held until the queue has run (runtime)
+            vals = DeviceImage.from_numpy(octave(o).reshape(1, -1), dev)
+            dev.launch(fold, g, l, out.buffer, amp, vals.buffer, np.int32(n), np.int32(chunk),
+                       np.int32(o), self._fp(len(plan)), label="noise cellular octave")
+        dev.release(amp, 4 * n)  # in-order queue: a later user runs after these launches
         return out
-
-
-_GRADS: "weakref.WeakKeyDictionary[Device, cl.Buffer]" = weakref.WeakKeyDictionary()
 
 
 def _grad_buffer(dev: Device) -> "cl.Buffer":
     """The 2D gradient table (x components, then y), one buffer per device (the 3D kernels
     compute their gradients from hash bits and ignore it)."""
-    buf = _GRADS.get(dev)
-    if buf is None:
-        g = gradients2()
-        flags = cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR
-        buf = _GRADS[dev] = cl.Buffer(dev.context, flags,
-                                      hostbuf=np.ascontiguousarray(g.T.ravel(), np.float32))
-    return buf
+    return _cached(dev, ("grad2",), lambda: np.asarray(gradients2().T.ravel(), np.float32))
 
 
 def _octaves(dev: Device, rows, dims: int) -> "cl.Buffer":
@@ -440,7 +429,7 @@ def _octaves(dev: Device, rows, dims: int) -> "cl.Buffer":
     for o, row in enumerate(rows):
         arr[o, :dims] = row[:dims]
         arr[o, 4:4 + dims] = row[dims:]
-    return cl.Buffer(dev.context, cl.mem_flags.READ_ONLY | cl.mem_flags.COPY_HOST_PTR, hostbuf=arr)
+    return _const_buffer(dev, arr)
 
 
 def _shape(shape) -> tuple[int, ...]:

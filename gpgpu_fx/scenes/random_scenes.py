@@ -425,10 +425,8 @@ def sphere_on_plane_case(*, ratio: float = SPHERE_ON_PLANE_RATIO, width: int = 3
     r = float(radius)
     sc = gb.sphere_on_plane(width, height, r)
     ray_len = ratio * r
-    wp = sc.world_position
-    x = np.hypot(wp[..., 0], wp[..., 2])
     with np.errstate(invalid="ignore"):
-        exact = np.where((sc.prim_id == 0) & (x <= ray_len), gb.sphere_on_plane_ao(x, r), np.nan)
+        exact = sc.closed_form["sphere_on_plane"](ray_len)
     name = f"sphere_on_plane_{ratio:g}x"
     return Case(name, "sphere_on_plane", "validation", sc, ray_len, 2 * r,
                 _open_fraction(sc, ray_len, spp, 314159), exact.astype(np.float32))
