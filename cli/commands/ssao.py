@@ -14,7 +14,7 @@ import argparse
 import inspect
 import typing
 
-from ..common import add_output, finite_float, nonnegative_int, positive_float, write_kwargs
+from ..common import _multiview, add_output, finite_float, nonnegative_int, positive_float, write_kwargs
 
 POSITION_NAMES = ("ViewLayer.Position", "P", "position", "Position", "Pworld", "P_world")
 NORMAL_NAMES = ("ViewLayer.Normal", "N", "normal", "Normal", "Nworld", "N_world")
@@ -140,7 +140,6 @@ def _find(parts, names, prefix: str = ""):
 def _views(info, args):
     """[(view or None, parts to search, channel prefix)] to compute AO for."""
     from gpgpu_fx.errors import UsageError
-    from gpgpu_fx.io import header_attributes
 
     part_views = list(dict.fromkeys(p.view for p in info.parts if p.view))
     if part_views:
@@ -148,8 +147,7 @@ def _views(info, args):
         pick = [(v, [p for p in info.parts if p.view == v] + [p for p in info.parts if not p.view], "")
                 for v in views]
     else:
-        mv = header_attributes(info.path, 0).get("multiView")
-        views = list(mv[1]) if mv else []
+        views = list(_multiview(info.path))  # a one-string multiView names no views
         pick = [(v, info.parts, "" if i == 0 else f"{v}.") for i, v in enumerate(views)]
     if args.view is not None:
         if args.view not in views:
@@ -315,27 +313,18 @@ def _add_channel(args, info, results) -> None:
     from gpgpu_fx.io import Image, read_parts, write_image, write_parts
 
     parts = read_parts(args.input)
-    if len(parts) == 1 and len(results) == 1:
+    if len(parts) == 1:  # a channel per view: AO, then VIEW.AO for a stereo file's other views
         p0 = parts[0]
         arr = np.asarray(p0)
         arr = arr[..., None] if arr.ndim == 2 else arr
-        ao = np.asarray(results[0][1])
-        if ao.shape != arr.shape[:2]:
-            raise UsageError(f"{args.input}: AO is {ao.shape[1]}x{ao.shape[0]}, the image "
-                             f"{arr.shape[1]}x{arr.shape[0]}")
-        dt = np.result_type(arr.dtype, ao.dtype) if arr.dtype.kind == "f" else np.float32
-        merged = np.concatenate([arr.astype(dt), ao[..., None].astype(dt)], axis=2)
-        write_image(args.output, Image(merged, p0.meta.with_channels(list(p0.meta.channels) + ["AO"])),
-                    **write_kwargs(args))
-        return
-    if len(parts) == 1:  # single-part stereo: one AO channel per view's layer
-        p0 = parts[0]
-        arr = np.asarray(p0)
-        arr = arr[..., None] if arr.ndim == 2 else arr
-        aos = [np.asarray(img)[..., None] for _, img in results]
+        aos = [np.asarray(img) for _, img in results]
+        for ao in aos:
+            if ao.shape != arr.shape[:2]:
+                raise UsageError(f"{args.input}: AO is {ao.shape[1]}x{ao.shape[0]}, the image "
+                                 f"{arr.shape[1]}x{arr.shape[0]}")
         names = list(p0.meta.channels) + [("AO" if i == 0 else f"{v}.AO") for i, (v, _) in enumerate(results)]
-        dt = np.result_type(arr.dtype, *[a.dtype for a in aos])
-        merged = np.concatenate([arr.astype(dt)] + [a.astype(dt) for a in aos], axis=2)
+        dt = np.result_type(arr.dtype, *[a.dtype for a in aos]) if arr.dtype.kind == "f" else np.float32
+        merged = np.concatenate([arr.astype(dt)] + [a[..., None].astype(dt) for a in aos], axis=2)
         write_image(args.output, Image(merged, p0.meta.with_channels(names)), **write_kwargs(args))
         return
     extra = []
