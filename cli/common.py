@@ -80,11 +80,11 @@ def write_kwargs(args: argparse.Namespace) -> dict:
     return {"dtype": getattr(args, "data_format", None), "compression": getattr(args, "compression", None)}
 
 
-def write_output(args: argparse.Namespace, img, meta=None, channels=None, path: str | None = None) -> None:
-    """Write ``img`` to ``args.output`` (or ``path``) with the -d/--compression choices."""
+def write_output(args: argparse.Namespace, img) -> None:
+    """Write ``img`` to ``args.output`` with the -d/--compression choices."""
     from gpgpu_fx.io import write_image
 
-    write_image(path or args.output, img, channels=channels, meta=meta, **write_kwargs(args))
+    write_image(args.output, img, **write_kwargs(args))
 
 
 def add_view_args(p: argparse.ArgumentParser) -> None:

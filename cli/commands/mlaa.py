@@ -58,7 +58,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from gpgpu_fx.colour import colorspace_of
     from gpgpu_fx.effects.mlaa import mlaa
     from gpgpu_fx.errors import UsageError
 
@@ -73,21 +72,11 @@ def run(args: argparse.Namespace) -> int:
             depth = np.asarray(v.channel(args.depth_channel or "Z"), np.float32)
             if depth.ndim != 2:
                 raise UsageError(f"--depth-channel must name one channel, got {depth.shape[2]}")
-        data = img
-        u16 = img.dtype == np.uint16
-        if u16:  # 16-bit integers run as float on 0-1, so the 0-255 threshold means the same
-            data = np.asarray(img, np.float32) / 65535.0
-        out = mlaa(data, threshold=args.threshold, edges=args.edges, depth=depth,
-                   show_edges=args.show_edges, max_search=args.max_search,
-                   refine=not args.no_refine, depth_threshold=args.depth_threshold,
-                   mode=args.mode, colorspace=args.colorspace or colorspace_of(img))
-        if u16:
-            out = np.clip(np.round(np.asarray(out) * 65535.0), 0, 65535).astype(np.uint16)
-        meta = img.meta
-        if out.ndim == 3 and (img.ndim == 2 or out.shape[2] != img.shape[2]):
-            meta = meta.with_channels(["R", "G", "B"])  # show-edges of a gray image is RGB
-        from gpgpu_fx.io import Image
-
-        results.append(Image(np.asarray(out), meta))
+        # the effect runs uint16 as float 0-1, finds edges on the tagged colour space and
+        # passes the image's metadata on (channel names R, G, B for a gray image's edges)
+        results.append(mlaa(img, threshold=args.threshold, edges=args.edges, depth=depth,
+                            show_edges=args.show_edges, max_search=args.max_search,
+                            refine=not args.no_refine, depth_threshold=args.depth_threshold,
+                            mode=args.mode, colorspace=args.colorspace))
     write_views(args, views, results)
     return 0

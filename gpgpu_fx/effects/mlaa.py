@@ -275,11 +275,11 @@ def mlaa(
         Same shape, kind and dtype as ``image``.
     """
     _check(threshold, edges, max_search, vertical, depth_threshold, mode)
-    if np.dtype(getattr(image, "dtype", np.float32)) == np.uint16:
+    cs = colorspace or colorspace_of(image)
+    if np.dtype(getattr(image, "dtype", np.float32)) == np.uint16:  # its tag is lost on the way
         return _via_float(image, threshold=threshold, edges=edges, depth=depth, show_edges=show_edges,
                           max_search=max_search, refine=refine, depth_threshold=depth_threshold,
-                          vertical=vertical, mode=mode, colorspace=colorspace, device=device)
-    cs = colorspace or colorspace_of(image)
+                          vertical=vertical, mode=mode, colorspace=cs, device=device)
     io, src, d = _prepare(image, depth, edges, device)
     dev = io.device
     pix = _pix_kind(src)

@@ -281,11 +281,6 @@ def sample_grid(shape, offset=None):
     return np.broadcast_arrays(*out)
 
 
-def pixel_grid(shape, offset=(0.0, 0.0)):
-    """:func:`sample_grid` of an image."""
-    return sample_grid(shape, offset)
-
-
 def image(shape, *, type: str = "opensimplex2", frequency: float = 0.01, seed: int = 0,
           fractal: str = "none", octaves: int = 3, lacunarity: float = 2.0, gain: float = 0.5,
           weighted_strength: float = 0.0, ping_pong_strength: float = 2.0,
