@@ -278,14 +278,7 @@ class EffectIO:
         """Bring a further input to the same device. When the call returns a DeviceImage
         (it does not wait for its kernels), a numpy input is copied now rather than
         wrapped: a temporary array could otherwise be freed before a kernel reads it."""
-        if self.numpy_in or isinstance(img, DeviceImage) or _is_cl_array(img):
-            return _on_device(img, self.device, name)
-        arr = np.asarray(img)
-        if arr.ndim not in (2, 3):
-            raise UsageError(f"{name} must be H x W or H x W x C, got shape {arr.shape}")
-        if arr.size == 0:
-            raise UsageError(f"{name} is empty (shape {arr.shape})")
-        return DeviceImage.copied(arr, self.device)
+        return _on_device(img, self.device, name, copy=not self.numpy_in)
 
     def output(self, shape, dtype, zero: bool = False) -> DeviceImage:
         return DeviceImage.empty(shape, dtype, self.device, zero=zero, host_backed=self.numpy_in)
@@ -294,8 +287,9 @@ class EffectIO:
         return out.to_numpy() if self.numpy_in else out
 
 
-def _on_device(img: Any, device: Device | None, name: str) -> DeviceImage:
-    """``img`` as a DeviceImage (uploaded when it is an array), with a named shape error."""
+def _on_device(img: Any, device: Device | None, name: str, copy: bool = False) -> DeviceImage:
+    """``img`` as a DeviceImage (uploaded when it is an array, copied rather than wrapped
+    with ``copy``), with a named shape error."""
     if isinstance(img, DeviceImage):
         return img
     if _is_cl_array(img):
@@ -305,6 +299,8 @@ def _on_device(img: Any, device: Device | None, name: str) -> DeviceImage:
         raise UsageError(f"{name} must be H x W or H x W x C, got shape {arr.shape}")
     if arr.size == 0:
         raise UsageError(f"{name} is empty (shape {arr.shape})")
+    if copy:
+        return DeviceImage.copied(arr, device)
     return DeviceImage.from_numpy(img if _meta_of(img) is not None else arr, device)
 
 

@@ -65,19 +65,8 @@ class FrameTask:
     output: str
 
 
-def parse_frames(text: str) -> list[int]:
-    """A frame set (``1-100x2``, ``1,3,10-20``) as a sorted list of unique frames."""
-    return F.parse_frames(text)
-
-
-def frame_path(pattern: str, frame: int) -> str:
-    """``pattern`` with its placeholder replaced by ``frame``, zero padded (``#`` = 4)."""
-    return F.frame_path(pattern, frame)
-
-
-def frames_on_disk(pattern: str) -> list[int]:
-    """The frame numbers of existing files matching ``pattern``."""
-    return F.pattern(pattern).on_disk()
+parse_frames = F.parse_frames
+frame_path = F.frame_path
 
 
 def expand(in_patterns: Sequence[str], out_pattern: str, frames: str | None = None) -> list[FrameTask]:
@@ -85,12 +74,12 @@ def expand(in_patterns: Sequence[str], out_pattern: str, frames: str | None = No
     input pattern found on disk."""
     if not in_patterns:
         raise UsageError("batch needs at least one input pattern")
-    for p in [*in_patterns, out_pattern]:
-        F.pattern(p, "pattern" if p != out_pattern else "output pattern")
-    nums = parse_frames(frames) if frames else frames_on_disk(in_patterns[0])
+    ins = [F.pattern(p) for p in in_patterns]  # each parsed once: checked here, used per frame
+    out = F.pattern(out_pattern, "output pattern")
+    nums = parse_frames(frames) if frames else ins[0].on_disk()
     if not nums:
         raise UsageError(f"no frames: none given with --frames and no file matches {in_patterns[0]!r}")
-    return [FrameTask(f, [frame_path(p, f) for p in in_patterns], frame_path(out_pattern, f)) for f in nums]
+    return [FrameTask(f, [q.path(f) for q in ins], out.path(f)) for f in nums]
 
 
 # -- results ----------------------------------------------------------------------------
