@@ -205,6 +205,14 @@ def _failures(ctx: BenchContext, cases: list[calibrate.Case]) -> None:
     from scipy.ndimage import distance_transform_edt
 
     an = [c for c in cases if c.kind == "analytic" and "/" in c.name]
+    memo: dict = {}
+
+    def run(c, **opts):  # deterministic: each setting once per scene, shared by the curves
+        key = (c.name, tuple(sorted(opts.items())))
+        if key not in memo:
+            memo[key] = fx.ssao(c.position, c.normal, radius=c.radius, **opts)
+        return memo[key]
+
     # the ray length: error against ray length / object size (radius handling)
     pts = {}
     for name, opts in (("16, blur 2", {}), ("32, blur 2", dict(samples=32))):
@@ -212,7 +220,7 @@ def _failures(ctx: BenchContext, cases: list[calibrate.Case]) -> None:
         for c in an:
             lay = random_scenes.layout(c.name.split("/")[1].rsplit("-", 1)[0],
                                        int(c.name.rsplit("-", 1)[1]), split=c.name.split("/")[0])
-            ao = fx.ssao(c.position, c.normal, radius=c.radius, **opts)
+            ao = run(c, **opts)
             xs.append(round(lay.ray_ratio, 3))
             ys.append(rmse(ao, c.truth, c.mask))
         order = np.argsort(xs)
@@ -236,7 +244,7 @@ def _failures(ctx: BenchContext, cases: list[calibrate.Case]) -> None:
                     edge[:, :-1] |= d
                     edge[:, 1:] |= d
             dist = distance_transform_edt(~edge)
-            ao = fx.ssao(c.position, c.normal, radius=c.radius, **opts)
+            ao = run(c, **opts)
             for lo, hi in zip(bins[:-1], bins[1:]):
                 m = c.mask & (dist >= lo) & (dist < hi)
                 acc[lo][0] += float(((ao[m] - c.truth[m]) ** 2).sum())
@@ -251,7 +259,7 @@ def _failures(ctx: BenchContext, cases: list[calibrate.Case]) -> None:
     for name, opts in (("16, blur 2", {}), ("32, blur 2", dict(samples=32))):
         errs = {}
         for c in an:
-            ao = fx.ssao(c.position, c.normal, radius=c.radius, **opts)
+            ao = run(c, **opts)
             p = np.where(c.mask[..., None], c.position, 1.0)
             v = p / np.linalg.norm(p, axis=-1, keepdims=True)
             ang = np.degrees(np.arccos(np.clip(-(v * c.normal).sum(-1), -1, 1)))
