@@ -68,7 +68,9 @@ class Tuning:
     thick_max: float = 0.5     # flat, and has thick_max x radius
     chord_k: float = 2.0       # a doubly convex surface (both principal radii below
     chord_radius: float = 2.0  # chord_radius x radius): chord_k n.V / curvature along the view
-    max_radius: float = 0.5    # screen radius clamp, a fraction of the larger image side
+    # screen radius clamp, a fraction of the larger image side (no clamp, 1.0, was tried:
+    # better on the fit part, worse on the unseen interiors; README, SSAO shortfalls)
+    max_radius: float = 0.5
     far: float = FAR_DEFAULT   # depth beyond this is background
     mips: bool = True          # far samples read decimated depth levels
     lanes: int = 0             # pixels per work-item of ssao_main, 8 or 16; 0: the device's
