@@ -30,7 +30,9 @@ Scenes (none of them one of the four shared ones):
 ``attic``      an interior under a sloped roof: a partition wall with a doorway, a bed, a
                bookcase of shelves, a lamp hanging on a thin cord;
 ``plaza``      an exterior at a larger scale: houses with pitched roofs, an arcade of
-               pillars, a tree, benches; sky at the top of the frame.
+               pillars, a tree, benches; sky at the top of the frame;
+``workshop``   an interior under a flat ceiling: a workbench on thin legs, a wall rack of
+               thin shelves, a stool, a stack of crates, a pipe under the ceiling, an alcove.
 
 ``--noise`` renders each chosen file a second time with another seed and prints the AO
 pass's noise: the RMS difference of the two over foreground pixels divided by sqrt(2)
@@ -54,6 +56,7 @@ AO_DISTANCES = {
     "rings": (0.5, 1.5),
     "attic": (0.75, 2.5),
     "plaza": (1.0, 4.0),
+    "workshop": (1.0, 3.0),
 }
 
 
@@ -255,7 +258,50 @@ def _plaza(bpy):
     return (4.5, -17.5, 5.0), (0.5, 2.0, 2.3), 40.0
 
 
-SCENES = dict(floaters=_floaters, scaffold=_scaffold, rings=_rings, attic=_attic, plaza=_plaza)
+def _workshop(bpy):
+    # a closed room 7 x 5 x 2.8 (floor, four walls, a flat ceiling), walls 0.2 thick
+    _box(bpy, (-3.7, -2.7, -0.2), (3.7, 2.7, 0.0))
+    _box(bpy, (-3.7, -2.7, 2.8), (3.7, 2.7, 3.0))
+    _box(bpy, (-3.7, -2.7, 0.0), (-3.5, 2.7, 2.8))
+    _box(bpy, (3.5, -2.7, 0.0), (3.7, 2.7, 2.8))
+    _box(bpy, (-3.5, 2.5, 0.0), (3.5, 2.7, 2.8))
+    _box(bpy, (-3.5, -2.7, 0.0), (3.5, -2.5, 2.8))
+    # an alcove: two wall stubs and a lintel in front of the back wall
+    _box(bpy, (0.9, 1.7, 0.0), (1.05, 2.5, 2.8))
+    _box(bpy, (2.45, 1.7, 0.0), (2.6, 2.5, 2.8))
+    _box(bpy, (1.05, 1.7, 2.2), (2.45, 2.5, 2.8))
+    # a workbench along the left wall: a top 0.05 thick on four legs 0.06 square, a low shelf
+    _box(bpy, (-3.45, -1.2, 0.85), (-2.65, 1.2, 0.9))
+    for x in (-3.4, -2.76):
+        for y in (-1.15, 1.09):
+            _box(bpy, (x, y, 0.0), (x + 0.06, y + 0.06, 0.85))
+    _box(bpy, (-3.4, -1.15, 0.2), (-2.7, 1.15, 0.23))
+    # a wall rack on the back wall: two uprights and five thin shelves
+    for x in (-1.9, -0.1):
+        _box(bpy, (x, 2.15, 0.0), (x + 0.04, 2.5, 2.0))
+    for z in (0.1, 0.5, 0.9, 1.3, 1.7):
+        _box(bpy, (-1.9, 2.15, z), (-0.06, 2.5, z + 0.025))
+    # a stool: a round seat on three thin legs
+    _add(bpy, "cylinder", (0.2, 0.0, 0.62), smooth=True, radius=0.22, depth=0.04, vertices=32)
+    for k in range(3):
+        a = 2 * math.pi * k / 3
+        _bar(bpy, (0.2 + 0.28 * math.cos(a), 0.28 * math.sin(a), 0.0),
+             (0.2 + 0.15 * math.cos(a), 0.15 * math.sin(a), 0.6), 0.018, vertices=12)
+    # a stack of crates, the top one turned
+    _box(bpy, (1.4, 0.3, 0.0), (2.25, 1.15, 0.6))
+    _box(bpy, (2.3, 0.4, 0.0), (2.95, 1.05, 0.5))
+    _box(bpy, (-0.3, -0.3, 0.6), (0.3, 0.3, 1.0), rot_z=0.5).location = (1.8, 0.7, 0.8)
+    # a pipe under the ceiling along the right wall, on two hangers
+    _bar(bpy, (3.2, -2.5, 2.55), (3.2, 2.5, 2.55), 0.06)
+    for y in (-1.0, 1.2):
+        _bar(bpy, (3.2, y, 2.61), (3.2, y, 2.8), 0.01, vertices=8)
+    bpy.ops.object.light_add(type="POINT", location=(0.0, 0.0, 2.5))
+    bpy.context.active_object.data.energy = 150
+    return (3.2, -2.3, 1.7), (-0.6, 1.4, 0.9), 75.0
+
+
+SCENES = dict(floaters=_floaters, scaffold=_scaffold, rings=_rings, attic=_attic, plaza=_plaza,
+              workshop=_workshop)
 
 
 def _look_at(bpy, cam, eye, target) -> None:
