@@ -32,7 +32,9 @@ Scenes (none of them one of the four shared ones):
 ``plaza``      an exterior at a larger scale: houses with pitched roofs, an arcade of
                pillars, a tree, benches; sky at the top of the frame;
 ``workshop``   an interior under a flat ceiling: a workbench on thin legs, a wall rack of
-               thin shelves, a stool, a stack of crates, a pipe under the ceiling, an alcove.
+               thin shelves, a stool, a stack of crates, a pipe under the ceiling, an alcove;
+``gallery``    an interior with free-standing thin boards: display panels at angles, an open
+               shelf unit standing in the room, a bench, a plinth with a sphere.
 
 ``--noise`` renders each chosen file a second time with another seed and prints the AO
 pass's noise: the RMS difference of the two over foreground pixels divided by sqrt(2)
@@ -57,6 +59,7 @@ AO_DISTANCES = {
     "attic": (0.75, 2.5),
     "plaza": (1.0, 4.0),
     "workshop": (1.0, 3.0),
+    "gallery": (1.0, 2.0),
 }
 
 
@@ -300,8 +303,37 @@ def _workshop(bpy):
     return (3.2, -2.3, 1.7), (-0.6, 1.4, 0.9), 75.0
 
 
+def _gallery(bpy):
+    # a closed room 9 x 7 x 3.2, walls 0.2 thick
+    _box(bpy, (-4.7, -3.7, -0.2), (4.7, 3.7, 0.0))
+    _box(bpy, (-4.7, -3.7, 3.2), (4.7, 3.7, 3.4))
+    _box(bpy, (-4.7, -3.7, 0.0), (-4.5, 3.7, 3.2))
+    _box(bpy, (4.5, -3.7, 0.0), (4.7, 3.7, 3.2))
+    _box(bpy, (-4.5, 3.5, 0.0), (4.5, 3.7, 3.2))
+    _box(bpy, (-4.5, -3.7, 0.0), (4.5, -3.5, 3.2))
+    # display panels 0.05 thick standing free on the floor, each turned about z
+    for x, y, w, h, rot in ((-2.6, 1.2, 1.6, 2.0, 0.3), (0.2, 2.2, 2.0, 2.2, -0.15),
+                            (2.4, 0.6, 1.4, 1.8, 1.2), (-1.0, -0.8, 1.2, 1.6, -0.9)):
+        _box(bpy, (-w / 2, -0.025, 0.0), (w / 2, 0.025, h), rot_z=rot).location = (x, y, h / 2)
+    # an open shelf unit standing in the room: two end boards and four shelves 0.03 thick
+    for x in (-0.4, 0.96):
+        _box(bpy, (x, -2.3, 0.0), (x + 0.04, -1.9, 1.6))
+    for z in (0.15, 0.55, 0.95, 1.35):
+        _box(bpy, (-0.36, -2.3, z), (0.96, -1.9, z + 0.03))
+    # a bench: a plank on two thin slab legs
+    _box(bpy, (1.6, -1.6, 0.42), (3.2, -1.2, 0.47))
+    for x in (1.75, 3.0):
+        _box(bpy, (x, -1.55, 0.0), (x + 0.04, -1.25, 0.42))
+    # a plinth with a sphere on it
+    _box(bpy, (-3.6, -2.6, 0.0), (-3.0, -2.0, 0.9))
+    _add(bpy, "uv_sphere", (-3.3, -2.3, 1.15), smooth=True, radius=0.25, segments=48, ring_count=24)
+    bpy.ops.object.light_add(type="POINT", location=(0.0, 0.0, 2.9))
+    bpy.context.active_object.data.energy = 200
+    return (3.9, -3.1, 1.9), (-1.0, 0.9, 0.9), 70.0
+
+
 SCENES = dict(floaters=_floaters, scaffold=_scaffold, rings=_rings, attic=_attic, plaza=_plaza,
-              workshop=_workshop)
+              workshop=_workshop, gallery=_gallery)
 
 
 def _look_at(bpy, cam, eye, target) -> None:
