@@ -319,7 +319,10 @@ __kernel GFX_ARCH_ATTR void ssao_main(__global const float* restrict zt,
     vf pli = -1.0f / VN_SQRT(z * z * (xi0 * xi0 + yi0 * yi0 + 1.0f));
     vf v0 = z * xi0 * pli, v1 = z * yi0 * pli, v2 = z * pli;
     vf nv = V8_MAX(n0 * v0 + n1 * v1 + n2 * v2, (vf)(0.0f));
-    // noise: interleaved gradient noise of the pixel, twice (slice angle, step jitter)
+    // noise: interleaved gradient noise of the pixel, twice (slice angle, step jitter). A
+    // known defect: at the shifted pixel IGN is the angle's value plus 0.5-0.7 of a turn, so
+    // each direction keeps its steps at the same distances; swapping r2's x and y weights
+    // fixes it, but the refits with that fix were not kept (README, SSAO shortfalls)
     vf gxn = xf + prm[PRM_SEED_X];
     float gyn = yf + prm[PRM_SEED_Y];
     vf r1 = 0.06711056f * gxn + 0.00583715f * gyn;
