@@ -128,8 +128,10 @@ def run(case: Case, tun: fx.Tuning, samples: int, blur: int = BLUR, **kw) -> np.
 
 
 def score(cases: list[Case], tun: fx.Tuning, samples: int, blur: int = BLUR, **kw) -> dict:
-    """RMSE and correlation per case, pooled over the analytic ones, and the closed-form
-    error where a case has one; Cycles cases also get their ceiling and gap."""
+    """RMSE and correlation per case, pooled over the random analytic scenes (the sphere on
+    a plane is a bar of its own, and its 320x240 mostly easy floor would be a fifth of the
+    pool's pixels), and the closed-form error where a case has one; Cycles cases also get
+    their ceiling and gap."""
     out, pa, pt = {}, [], []
     for c in cases:
         ao = run(c, tun, samples, blur, **kw)
@@ -141,7 +143,7 @@ def score(cases: list[Case], tun: fx.Tuning, samples: int, blur: int = BLUR, **k
         if c.ceiling is not None:
             row.update(ceiling=c.ceiling, gap=c.ceiling - row["correlation"])
         out[c.name] = row
-        if c.kind == "analytic":
+        if c.kind == "analytic" and "/" in c.name:  # "fit/..." and "validation/..."
             pa.append(ao[m])
             pt.append(c.truth[m])
     if pa:

@@ -659,3 +659,23 @@ def test_cli_detects_channel_names(names, tmp_path, scenes):
     _close(got, want)
     # flags override detection: a wrong layer name is a one-line channel error (exit 1)
     assert run_cli("ssao", str(src), "-o", str(out), "--position", "nosuch").returncode == 1
+
+
+def test_calibration_pools_only_the_random_scenes():
+    """The analytic bar pools the random scenes; the sphere on a plane has its own bar and
+    would dilute the pool with its large, mostly easy floor."""
+    from gpgpu_fx import calibrate as cal
+
+    sc = g.box(48, 36)
+
+    def mk(name, level):
+        truth = np.full(sc.valid.shape, level, np.float32)
+        return cal.Case(name, "analytic", sc.position, sc.normal, None, 1.0, truth, sc.valid)
+
+    cases = [mk("validation/box-0", 0.8), mk("sphere_on_plane_3.3x", 0.1)]
+    e = cal.score(cases, fx.tuning(8), 8)
+    assert e["sphere_on_plane_3.3x"]["rmse"] > e["validation/box-0"]["rmse"] + 0.1
+    assert e["analytic pooled"]["rmse"] == pytest.approx(e["validation/box-0"]["rmse"], rel=1e-6)
+    # under a random scene's name the same case enters the pool
+    e2 = cal.score([cases[0], mk("validation/box-1", 0.1)], fx.tuning(8), 8)
+    assert e2["analytic pooled"]["rmse"] > e["validation/box-0"]["rmse"] + 0.05

@@ -173,11 +173,11 @@ def bench_ssao(ctx: BenchContext) -> list[BenchRecord]:
 def _back_note(ctx: BenchContext, cases, dpos, dnrm, dback, mp: float, repeat: int) -> None:
     """The back-face buffer (exact thickness) exists for the analytic scenes only, so its
     error is not comparable with the chart's: a note beside the same scenes without it."""
-    an = [c for c in cases if c.kind == "analytic"]
+    an = [c for c in cases if c.kind == "analytic" and "/" in c.name]  # the random scenes
     with_back, without = accuracy(an, dict(back=True)), accuracy(an, {})
     t = time_interleaved({"back": lambda: fx.ssao(dpos, dnrm, radius=RADIUS, back_position=dback),
                           "front": lambda: fx.ssao(dpos, dnrm, radius=RADIUS)}, repeat=repeat)
-    ctx.notes.append(f"ssao: back-face buffer (exact thickness), unseen analytic scenes only: RMSE "
+    ctx.notes.append(f"ssao: back-face buffer (exact thickness), unseen random analytic scenes only: RMSE "
                      f"{with_back['rmse']:.4f} against {without['rmse']:.4f} without, "
                      f"{t['back'][0] / mp:.1f} against {t['front'][0] / mp:.1f} ms/MP")
 
