@@ -261,14 +261,19 @@ def _plaza(bpy):
     return (4.5, -17.5, 5.0), (0.5, 2.0, 2.3), 40.0
 
 
+def _room(bpy, hx: float, hy: float, h: float, t: float = 0.2) -> None:
+    """A closed room over [-hx, hx] x [-hy, hy] x [0, h]: floor, flat ceiling and four walls,
+    each t thick."""
+    _box(bpy, (-hx - t, -hy - t, -t), (hx + t, hy + t, 0.0))
+    _box(bpy, (-hx - t, -hy - t, h), (hx + t, hy + t, h + t))
+    _box(bpy, (-hx - t, -hy - t, 0.0), (-hx, hy + t, h))
+    _box(bpy, (hx, -hy - t, 0.0), (hx + t, hy + t, h))
+    _box(bpy, (-hx, hy, 0.0), (hx, hy + t, h))
+    _box(bpy, (-hx, -hy - t, 0.0), (hx, -hy, h))
+
+
 def _workshop(bpy):
-    # a closed room 7 x 5 x 2.8 (floor, four walls, a flat ceiling), walls 0.2 thick
-    _box(bpy, (-3.7, -2.7, -0.2), (3.7, 2.7, 0.0))
-    _box(bpy, (-3.7, -2.7, 2.8), (3.7, 2.7, 3.0))
-    _box(bpy, (-3.7, -2.7, 0.0), (-3.5, 2.7, 2.8))
-    _box(bpy, (3.5, -2.7, 0.0), (3.7, 2.7, 2.8))
-    _box(bpy, (-3.5, 2.5, 0.0), (3.5, 2.7, 2.8))
-    _box(bpy, (-3.5, -2.7, 0.0), (3.5, -2.5, 2.8))
+    _room(bpy, 3.5, 2.5, 2.8)  # 7 x 5 x 2.8
     # an alcove: two wall stubs and a lintel in front of the back wall
     _box(bpy, (0.9, 1.7, 0.0), (1.05, 2.5, 2.8))
     _box(bpy, (2.45, 1.7, 0.0), (2.6, 2.5, 2.8))
@@ -304,13 +309,7 @@ def _workshop(bpy):
 
 
 def _gallery(bpy):
-    # a closed room 9 x 7 x 3.2, walls 0.2 thick
-    _box(bpy, (-4.7, -3.7, -0.2), (4.7, 3.7, 0.0))
-    _box(bpy, (-4.7, -3.7, 3.2), (4.7, 3.7, 3.4))
-    _box(bpy, (-4.7, -3.7, 0.0), (-4.5, 3.7, 3.2))
-    _box(bpy, (4.5, -3.7, 0.0), (4.7, 3.7, 3.2))
-    _box(bpy, (-4.5, 3.5, 0.0), (4.5, 3.7, 3.2))
-    _box(bpy, (-4.5, -3.7, 0.0), (4.5, -3.5, 3.2))
+    _room(bpy, 4.5, 3.5, 3.2)  # 9 x 7 x 3.2
     # display panels 0.05 thick standing free on the floor, each turned about z
     for x, y, w, h, rot in ((-2.6, 1.2, 1.6, 2.0, 0.3), (0.2, 2.2, 2.0, 2.2, -0.15),
                             (2.4, 0.6, 1.4, 1.8, 1.2), (-1.0, -0.8, 1.2, 1.6, -0.9)):
