@@ -78,6 +78,11 @@ class Case:
     closed: np.ndarray | None = None
     ceiling: float | None = None  # the screen-space ceiling's correlation (Cycles)
 
+    @property
+    def random(self) -> bool:
+        """One of the random analytic scenes (``fit/...``, ``validation/...``), not a named one."""
+        return self.kind == "analytic" and "/" in self.name
+
 
 def _analytic(c: random_scenes.Case) -> Case:
     return Case(c.name, "analytic", c.scene.position, c.scene.normal, None, c.ray_len, c.truth,
@@ -143,7 +148,7 @@ def score(cases: list[Case], tun: fx.Tuning, samples: int, blur: int = BLUR, **k
         if c.ceiling is not None:
             row.update(ceiling=c.ceiling, gap=c.ceiling - row["correlation"])
         out[c.name] = row
-        if c.kind == "analytic" and "/" in c.name:  # "fit/..." and "validation/..."
+        if c.random:
             pa.append(ao[m])
             pt.append(c.truth[m])
     if pa:

@@ -173,7 +173,7 @@ def bench_ssao(ctx: BenchContext) -> list[BenchRecord]:
 def _back_note(ctx: BenchContext, cases, dpos, dnrm, dback, mp: float, repeat: int) -> None:
     """The back-face buffer (exact thickness) exists for the analytic scenes only, so its
     error is not comparable with the chart's: a note beside the same scenes without it."""
-    an = [c for c in cases if c.kind == "analytic" and "/" in c.name]  # the random scenes
+    an = [c for c in cases if c.random]
     with_back, without = accuracy(an, dict(back=True)), accuracy(an, {})
     t = time_interleaved({"back": lambda: fx.ssao(dpos, dnrm, radius=RADIUS, back_position=dback),
                           "front": lambda: fx.ssao(dpos, dnrm, radius=RADIUS)}, repeat=repeat)
@@ -204,7 +204,7 @@ def _cost_curve(ctx: BenchContext, dpos, dnrm, w: int, h: int, big, repeat: int)
 def _failures(ctx: BenchContext, cases: list[calibrate.Case]) -> None:
     from scipy.ndimage import distance_transform_edt
 
-    an = [c for c in cases if c.kind == "analytic" and "/" in c.name]
+    an = [c for c in cases if c.random]
     memo: dict = {}
 
     def run(c, **opts):  # deterministic: each setting once per scene, shared by the curves
