@@ -34,7 +34,10 @@ Scenes (none of them one of the four shared ones):
 ``workshop``   an interior under a flat ceiling: a workbench on thin legs, a wall rack of
                thin shelves, a stool, a stack of crates, a pipe under the ceiling, an alcove;
 ``gallery``    an interior with free-standing thin boards: display panels at angles, an open
-               shelf unit standing in the room, a bench, a plinth with a sphere.
+               shelf unit standing in the room, a bench, a plinth with a sphere;
+``cellar``     an interior under a low flat ceiling: a row of square pillars under a beam,
+               barrels lying and standing, a folding screen of thin panels, a low table on
+               slab legs, a ball in a corner.
 
 ``--noise`` renders each chosen file a second time with another seed and prints the AO
 pass's noise: the RMS difference of the two over foreground pixels divided by sqrt(2)
@@ -51,7 +54,9 @@ import sys
 import time
 from pathlib import Path
 
-# scene -> AO distances rendered
+# scene -> AO distances rendered (gallery at 3 and cellar at 2.5 were rendered and dropped:
+# rays that long reach the room's off-screen walls and ceiling from every pixel, and even the
+# screen-space march correlates 0.003 and 0.32 with Cycles there)
 AO_DISTANCES = {
     "floaters": (0.5, 1.5, 3.0),
     "scaffold": (0.25, 1.0),
@@ -60,6 +65,7 @@ AO_DISTANCES = {
     "plaza": (1.0, 4.0),
     "workshop": (1.0, 3.0),
     "gallery": (1.0, 2.0),
+    "cellar": (1.0, 1.75),
 }
 
 
@@ -331,8 +337,34 @@ def _gallery(bpy):
     return (3.9, -3.1, 1.9), (-1.0, 0.9, 0.9), 70.0
 
 
+def _cellar(bpy):
+    _room(bpy, 4.0, 3.0, 2.4)  # 8 x 6 x 2.4, a low ceiling
+    # a row of square pillars 0.3 wide, and a beam over them under the ceiling
+    for x in (-2.0, 0.0, 2.0):
+        _box(bpy, (x - 0.15, 0.35, 0.0), (x + 0.15, 0.65, 2.4))
+    _box(bpy, (-4.0, 0.4, 2.15), (4.0, 0.6, 2.4))
+    # barrels lying on their side along the back wall, one standing on its end
+    for x in (-3.2, -2.45):
+        _add(bpy, "cylinder", (x, 2.4, 0.34), (math.pi / 2, 0.0, 0.0), smooth=True, radius=0.34,
+             depth=0.9, vertices=40)
+    _add(bpy, "cylinder", (-1.4, 2.5, 0.45), smooth=True, radius=0.3, depth=0.9, vertices=40)
+    # a folding screen: three panels 0.03 thick standing at angles to each other
+    for x, y, rot in ((1.2, -1.2, 0.6), (1.9, -1.55, -0.2), (2.65, -1.35, 0.7)):
+        _box(bpy, (-0.38, -0.015, 0.0), (0.38, 0.015, 1.7), rot_z=rot).location = (x, y, 0.85)
+    # a low table: a slab top 0.04 thick on two slab legs, a box under it
+    _box(bpy, (-2.2, -1.9, 0.5), (-0.8, -1.1, 0.54))
+    for x in (-2.15, -0.89):
+        _box(bpy, (x, -1.85, 0.0), (x + 0.04, -1.15, 0.5))
+    _box(bpy, (-1.8, -1.7, 0.0), (-1.3, -1.3, 0.3))
+    # a ball in the corner of the floor and the right wall
+    _add(bpy, "uv_sphere", (3.6, -2.6, 0.4), smooth=True, radius=0.4, segments=48, ring_count=24)
+    bpy.ops.object.light_add(type="POINT", location=(0.0, -1.0, 2.1))
+    bpy.context.active_object.data.energy = 150
+    return (-3.5, -2.6, 1.6), (1.2, 1.4, 0.7), 78.0
+
+
 SCENES = dict(floaters=_floaters, scaffold=_scaffold, rings=_rings, attic=_attic, plaza=_plaza,
-              workshop=_workshop, gallery=_gallery)
+              workshop=_workshop, gallery=_gallery, cellar=_cellar)
 
 
 def _look_at(bpy, cam, eye, target) -> None:
