@@ -19,7 +19,9 @@
 // angle), so AO = the sum of (1 - set sectors / SECTORS) times the side's open weight over
 // the open weights. T comes from the occluder's curvature (ssao_thickness: the chord of
 // its osculating circle along the view ray, clamped) or from the back-face buffer (the
-// exact thickness).
+// exact thickness). Consecutive points of a side (the pixel, then its samples) whose
+// screen midpoint lies on the line between them are linked into one surface, which also
+// hides the directions between them (sparse steps leave them open otherwise).
 //
 // Layout (ssao_prep): one float2 per pixel, (view depth z, 0 = background; thickness T);
 // positions are rebuilt from the pinhole model p = z ((x + 0.5 - cx) / fx, (y + 0.5 - cy)
@@ -319,16 +321,16 @@ __kernel GFX_ARCH_ATTR void ssao_main(__global const float* restrict zt,
     vf pli = -1.0f / VN_SQRT(z * z * (xi0 * xi0 + yi0 * yi0 + 1.0f));
     vf v0 = z * xi0 * pli, v1 = z * yi0 * pli, v2 = z * pli;
     vf nv = V8_MAX(n0 * v0 + n1 * v1 + n2 * v2, (vf)(0.0f));
-    // noise: interleaved gradient noise of the pixel, twice (slice angle, step jitter). A
-    // known defect: at the shifted pixel IGN is the angle's value plus 0.5-0.7 of a turn, so
-    // each direction keeps its steps at the same distances; swapping r2's x and y weights
-    // fixes it, but the refits with that fix were not kept (README, SSAO shortfalls)
+    // noise: interleaved gradient noise of the pixel, twice (slice angle, step jitter), the
+    // jitter's with the x and y weights swapped: IGN at a shifted pixel is the same line
+    // pattern, its value the angle's plus a near-constant 0.5-0.7 of a turn, which tied each
+    // slice direction to one set of step distances (a bias no blur or seed averages out)
     vf gxn = xf + prm[PRM_SEED_X];
     float gyn = yf + prm[PRM_SEED_Y];
     vf r1 = 0.06711056f * gxn + 0.00583715f * gyn;
     r1 = 52.9829189f * (r1 - VN_FLOOR(r1));
     r1 -= VN_FLOOR(r1);
-    vf r2 = 0.06711056f * (gxn + 5.588238f) + 0.00583715f * (gyn + 5.588238f);
+    vf r2 = 0.00583715f * (gxn + 5.588238f) + 0.06711056f * (gyn + 5.588238f);
     r2 = 52.9829189f * (r2 - VN_FLOOR(r2));
     r2 -= VN_FLOOR(r2);
     // the slice's screen direction (cos phi, sin phi), phi = pi r1 = pi / 2 + th:
@@ -385,8 +387,15 @@ __kernel GFX_ARCH_ATTR void ssao_main(__global const float* restrict zt,
     float bias = prm[PRM_BIAS], bias2 = bias * bias * (bias > 0.0f ? 1.0f : -1.0f);
 #endif
     float spc = prm[PRM_SPACING];
+    float lnk = prm[PRM_LINK];
 #if SCALE
     float scl = prm[PRM_SCALE];
+#endif
+#if LINK
+    // the pixel's own thickness, and its point of the level's grid (clamped: the rounding
+    // may put it one past the level's last)
+    vf tp = VN_GATHER(zt, 2 * (row + xc) + 1);
+    vi px0 = V8_MIN(CONVERT_VI(xl), lw - 1), py0 = V8_MIN(CONVERT_VI(yl), lh - 1);
 #endif
     vf vis = 0.0f, opn = 0.0f;
     for (int side = 0; side < 2; side++) {
@@ -402,6 +411,13 @@ __kernel GFX_ARCH_ATTR void ssao_main(__global const float* restrict zt,
         vf iw = wt > 0.0f ? (float)SECTORS / wt : (vf)(0.0f);  // W to sectors
         vf ge0 = g * ce0, ge1 = g * ce1, gev = g * cev, gs = g * cs;
         vu mask = 0;
+#if LINK
+        // the previous point of this side for linking, first the pixel itself: its grid
+        // point, and the mask of the sectors below its front (all, up to the tangent line)
+        vu pml = SECTORS >= 32 ? (vu)(0xFFFFFFFFu) : (vu)((1u << (SECTORS & 31)) - 1u);
+        vi pok = fg, pqx = px0, pqy = py0;
+        vf pqz = z, pte = tp;
+#endif
         // unrolled: each step's constants fold, and the gathers of several steps are in
         // flight at once
 #pragma unroll
@@ -461,6 +477,22 @@ __kernel GFX_ARCH_ATTR void ssao_main(__global const float* restrict zt,
             vu ml = bl >= 32 ? (vu)(0xFFFFFFFFu) : ((vu)(1u) << AS_VU(bl)) - 1u;
             vu mh = bh >= 32 ? (vu)(0xFFFFFFFFu) : ((vu)(1u) << AS_VU(bh)) - 1u;
             mask |= AS_VU(ok) & mh & ~ml;
+#if LINK
+            // linked points: two consecutive occluders (or the pixel and its first one) are
+            // one surface when the depth at the screen midpoint between them lies within
+            // link x the larger thickness of the line joining them (a plane's depth is the
+            // harmonic mean of its ends' there, |mz - 2 qz pqz / (qz + pqz)| <= tl); that
+            // surface also hides the directions between their fronts, which sparse steps
+            // otherwise leave open between slabs. A gap, a far wall behind, fails the test.
+            vf tl = lnk * V8_MAX(te, pte), qs = qz + pqz;
+            vi lk = ok & pok;
+            vi mi = ((qy + pqy + 1) >> 1) * lw + ((qx + pqx + 1) >> 1);
+            vf mz = VN_GATHER_IF(zt, 2 * (lo + mi), lk);
+            lk &= VN_FABS(mz * qs - 2.0f * qz * pqz) <= tl * qs;
+            // the sectors between the two fronts: the two masks of the sectors below each
+            mask |= AS_VU(lk) & (ml ^ pml);
+            pml = ml; pok = ok; pqz = qz; pte = te; pqx = qx; pqy = qy;
+#endif
         }
         vis += wt * (1.0f - CONVERT_VF(VN_POPCOUNT(mask)) * (1.0f / (float)SECTORS));
         opn += wt;

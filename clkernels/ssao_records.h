@@ -33,7 +33,10 @@
 // principal curvatures must stay below (world units)
 #define PRM_CHORD_K 14
 #define PRM_CHORD_R 15
+// linking: consecutive occluders count as one surface where the depth midway between them
+// is within this times the larger of their thicknesses of the line joining them (ssao_main)
+#define PRM_LINK 16
 // floats in the record
-#define PRM_N 16
+#define PRM_N 17
 
 #endif

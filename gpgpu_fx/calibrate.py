@@ -53,13 +53,13 @@ COUNTS = (4, 8, 12, 16, 20, 24, 28, 32)
 PER_COUNT = ("intensity", "contrast", "thick_max", "spacing")
 # Cycles scenes of the fit part (every AO distance); the shared Blender scene is one of
 # them (its bar is a figure of the fit, not of unseen data)
-FIT_CYCLES = ("floaters", "rings", "shared_gbuffer")
+FIT_CYCLES = ("floaters", "rings", "cellar", "shared_gbuffer")
 SHARED = "shared_gbuffer"
 ANALYTIC = dict(per_kind=3, width=160, height=120, spp=1024)
 _BOUNDS = dict(intensity=(0.3, 3.0), contrast=(-1.0, 1.0), radius_mult=(0.5, 2.0),
                spacing=(0.0, 1.0), thick_k=(0.25, 16.0), thick_min=(0.005, 1.0),
                flat_radius=(0.1, 100.0), thick_max=(0.01, 4.0), chord_k=(0.25, 16.0),
-               chord_radius=(0.1, 100.0))
+               chord_radius=(0.1, 100.0), link=(0.0, 8.0))
 
 
 @dataclass
@@ -165,14 +165,18 @@ def loss(e: dict, cases: list[Case]) -> float:
     RMSE 0.05; a Cycles scene's correlation within 0.05 of what screen space allows), so
     neither part outweighs the other by its pixel count: (pooled analytic RMSE / 0.05)^2,
     half of (worst analytic scene's RMSE / 0.1)^2, and the mean over the Cycles scenes of
-    ((1 - correlation) / 0.05)^2."""
+    ((1 - correlation) / s)^2 + (max(0, ceiling - correlation) / 0.05)^2, s = max(0.05, 1 -
+    the scene's ceiling): the first term on the scale of what screen space reaches there (in
+    an interior with rays as long as the room Cycles stays far whatever the method, and that
+    scene must not outweigh the rest), the second the bar's own, the gap to the ceiling."""
     an = [e[c.name]["rmse"] for c in cases if c.kind == "analytic"]
-    cy = [e[c.name]["correlation"] for c in cases if c.kind == "cycles"]
+    cy = [(e[c.name]["correlation"], c.ceiling or 1.0) for c in cases if c.kind == "cycles"]
     val = 0.0
     if an:
         val += (e["analytic pooled"]["rmse"] / 0.05) ** 2 + 0.5 * (max(an) / 0.1) ** 2
     if cy:
-        val += float(np.mean([((1 - c) / 0.05) ** 2 for c in cy]))
+        val += float(np.mean([((1 - c) / max(0.05, 1 - ceil)) ** 2 + (max(0.0, ceil - c) / 0.05) ** 2
+                              for c, ceil in cy]))
     return val
 
 
@@ -294,7 +298,8 @@ def main(argv: list[str] | None = None) -> int:
                                     cycles=sorted(c.name for c in cases if c.kind == "cycles")),
                      blur=BLUR, command="python -m gpgpu_fx.calibrate --write",
                      loss="(pooled analytic RMSE / 0.05)^2 + 0.5 (worst analytic RMSE / 0.1)^2 + "
-                          "mean over Cycles scenes ((1 - correlation) / 0.05)^2")
+                          "mean over Cycles scenes ((1 - correlation) / max(0.05, 1 - ceiling))^2 + "
+                          "(max(0, ceiling - correlation) / 0.05)^2")
         print(f"calibrate: wrote {write_table(results, about)}", file=sys.stderr)
     return 0
 

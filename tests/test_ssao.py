@@ -206,7 +206,8 @@ def test_singly_curved_surfaces_keep_the_normal_change_thickness():
 
 
 @pytest.mark.parametrize("tk", [dict(spacing=0.6, radius_mult=1.3, contrast=0.4),
-                                dict(thick_k=1.0, thick_min=0.2, thick_max=0.3, mips=False)])
+                                dict(thick_k=1.0, thick_min=0.2, thick_max=0.3, mips=False),
+                                dict(link=3.0, spacing=0.3), dict(link=0.0)])
 def test_tuning_fields_act_as_the_reference_says(tk, scenes):
     sc = scenes["box"]
     tun = fx.tuning(16).replace(**tk)
@@ -265,6 +266,18 @@ def test_bias_and_scale_only_lessen_occlusion(scenes):
         a1 = fx.ssao(sc.position, sc.normal, radius=1.0, blur=0, **kw)
         assert (a1 >= a0 - 1e-6).all()
         assert (1 - a1[sc.valid]).mean() < 0.95 * (1 - a0[sc.valid]).mean()
+
+
+@pytest.mark.parametrize("name", ["corner", "box"])
+def test_linking_only_adds_occlusion(name, scenes):
+    # a link hides the sectors between two points that are one surface; it never opens one
+    sc = scenes[name]
+    tun = fx.tuning(16)
+    assert tun.link > 0  # the calibrated effect links
+    a0, a1 = (fx.ssao_tuned(sc.position, sc.normal, tun.replace(link=k), radius=1.0, blur=0)
+              for k in (0.0, 4.0))
+    assert (a1 <= a0 + 1e-6).all()
+    assert (a1[sc.valid] < a0[sc.valid] - 0.02).mean() > 0.01
 
 
 def test_depth_levels_layout():

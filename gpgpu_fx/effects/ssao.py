@@ -68,6 +68,8 @@ class Tuning:
     thick_max: float = 0.5     # flat, and has thick_max x radius
     chord_k: float = 2.0       # a doubly convex surface (both principal radii below
     chord_radius: float = 2.0  # chord_radius x radius): chord_k n.V / curvature along the view
+    link: float = 1.0          # consecutive occluders are one surface where the depth midway is
+                               # within link x their larger thickness of a line (0: off)
     # screen radius clamp, a fraction of the larger image side (no clamp, 1.0, was tried:
     # better on the fit part, worse on the unseen interiors; README, SSAO shortfalls)
     max_radius: float = 0.5
@@ -77,7 +79,7 @@ class Tuning:
     build_flags: str = ""      # extra build options of ssao_main (benchmarks)
 
     FITTED = ("intensity", "contrast", "radius_mult", "spacing", "thick_k", "thick_min",
-              "flat_radius", "thick_max", "chord_k", "chord_radius")
+              "flat_radius", "thick_max", "chord_k", "chord_radius", "link")
 
     def replace(self, **kw) -> "Tuning":
         """A copy with fields replaced (unknown names are a UsageError)."""
@@ -212,7 +214,7 @@ def main_options(steps: int, tun: Tuning, scale: bool, bias: bool, lanes: int = 
     operations per sample)."""
     return (f"{base_options()} -DSTEPS={steps} -DVL={lanes} -DMIP_Q={MIP_Q} "
             f"-DMAX_LEVELS={MAX_LEVELS} -DSECTORS={SECTORS} -DSCALE={int(scale)} "
-            f"-DBIAS={int(bias)} {tun.build_flags}").strip()
+            f"-DBIAS={int(bias)} -DLINK={int(tun.link > 0)} {tun.build_flags}").strip()
 
 
 def param_record(tun: Tuning, radius: float, max_px: float, seed: int, intensity: float,
@@ -236,6 +238,7 @@ def param_record(tun: Tuning, radius: float, max_px: float, seed: int, intensity
     rec[o["PRM_THICK_FLAT"]] = tun.flat_radius * radius
     rec[o["PRM_CHORD_K"]] = tun.chord_k
     rec[o["PRM_CHORD_R"]] = tun.chord_radius * radius
+    rec[o["PRM_LINK"]] = tun.link
     return rec
 
 
@@ -253,6 +256,8 @@ def _check_tuning(tun: Tuning) -> None:
         raise UsageError(f"ssao: contrast must be in [-1, 1], got {tun.contrast}")
     if not 0 <= tun.spacing <= 1:
         raise UsageError(f"ssao: spacing must be in [0, 1], got {tun.spacing}")
+    if not 0 <= tun.link < math.inf:
+        raise UsageError(f"ssao: link must be >= 0 and finite, got {tun.link}")
     if tun.lanes not in (0, 8, 16):
         raise UsageError(f"ssao: lanes must be 0, 8 or 16, got {tun.lanes}")
     if (not 0 < tun.thick_min <= tun.thick_max or not tun.thick_k > 0 or not tun.flat_radius > 0

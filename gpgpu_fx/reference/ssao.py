@@ -18,7 +18,7 @@ from .._ssao_shared import DEPTH_SIGMA, FAR_DEFAULT, LANES, MAX_LEVELS, MIP_Q, S
 f32 = np.float32
 PARAMS = dict(intensity=1.0, scale=0.0, bias=0.0, contrast=0.0, radius_mult=1.0, spacing=0.0,
               thick_k=2.0, thick_min=0.05, flat_radius=4.0, thick_max=0.5, chord_k=2.0,
-              chord_radius=2.0, max_radius=0.5,
+              chord_radius=2.0, link=0.0, max_radius=0.5,
               far=FAR_DEFAULT,
               mips=True)
 
@@ -215,7 +215,8 @@ def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_
               bias: float) -> np.ndarray:
     """AO of one level (see ``clkernels/ssao.cl``): one slice per pixel, both sides marched
     in ``steps`` steps, each sample a slab of thickness T behind it, cut to the ray
-    length, the slabs united in equal-weight sector masks; 1 = open."""
+    length, consecutive points on one surface linked, the slabs and links united in
+    equal-weight sector masks; 1 = open."""
     h, w = z.shape
     ys, xs = np.mgrid[0:h, 0:w].astype(np.float32)
     fg = (z > 0) & (n != 0).any(-1)
@@ -227,7 +228,8 @@ def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_
     nv = np.maximum((nn * V).sum(-1), 0.0)
     gx_, gy_ = xs + f32(seed_xy[0]), f32(seed_xy[1]) + ys
     r1 = ign(gx_, gy_)
-    r2 = ign(gx_ + f32(5.588238), gy_ + f32(5.588238)).astype(np.float64)
+    # the jitter's noise transposed: IGN at a shifted pixel is the angle's plus a near constant
+    r2 = ign(gy_ + f32(5.588238), gx_ + f32(5.588238)).astype(np.float64)
     phi = np.pi * r1.astype(np.float64)
     sdx, sdy = np.cos(phi), np.sin(phi)
     e = np.stack([sdx / fx, sdy / fy, np.zeros_like(sdx)], -1)
@@ -263,6 +265,18 @@ def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_
         tht = np.clip(np.pi / 2 + g * gam, 0.0, np.pi)  # the tangent line's angle from V
         wt = w_of(tht, g)
         mask = np.zeros((h, w), np.uint64)
+        # the previous point of this side for linking, first the pixel itself (at the
+        # tangent line, on its level's grid, clamped to the level)
+        link = np.float32(prm["link"])
+        pok = fg.copy()
+        pbl = np.full((h, w), SECTORS, np.uint64)
+        pqz, pte = z.astype(np.float32), t_buf.astype(np.float32)
+        pgx, pgy = np.zeros((h, w), np.float32), np.zeros((h, w), np.float32)
+        for k in range(nlev + 1):
+            lh, lw = levels[k].shape
+            pgx = np.where(lev == k, np.minimum(np.floor(xs / 2.0 ** k + 0.5), lw - 1), pgx)
+            pgy = np.where(lev == k, np.minimum(np.floor(ys / 2.0 ** k + 0.5), lh - 1), pgy)
+        pgx, pgy = pgx.astype(np.float32), pgy.astype(np.float32)
         for j in range(steps):
             u = (j + r2) / steps
             t = g * u * ((1 - prm["spacing"]) + prm["spacing"] * u)
@@ -270,6 +284,8 @@ def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_
             tq = np.zeros((h, w), np.float32)
             gxq = np.zeros((h, w))
             gyq = np.zeros((h, w))
+            gxl = np.zeros((h, w), np.float32)  # in level pixels
+            gyl = np.zeros((h, w), np.float32)
             inside = np.zeros((h, w), bool)
             for k in range(nlev + 1):
                 at = lev == k
@@ -285,6 +301,7 @@ def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_
                 qz = np.where(at, levels[k][cqy, cqx], qz)
                 tq = np.where(at, tlev[k][cqy, cqx], tq)
                 gxq, gyq = np.where(at, gx * s, gxq), np.where(at, gy * s, gyq)
+                gxl, gyl = np.where(at, gx, gxl), np.where(at, gy, gyl)
                 inside |= at & ins
             # d = q - p as (qz - z) uq + z (uq - up): exact zero on the pixel itself
             dz = qz.astype(np.float64) - zz
@@ -314,6 +331,25 @@ def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_
             one = np.uint64(1)
             bits = ((one << bh) - one) & ~((one << bl) - one)
             mask |= np.where(ok, bits, np.uint64(0))
+            if link > 0:
+                # linked: the depth at the screen midpoint of two consecutive points within
+                # link x their larger thickness of the line joining them (the harmonic mean
+                # of their depths), so one surface that also hides what lies between them
+                te32 = te.astype(np.float32)
+                tl = link * np.maximum(te32, pte)
+                lk = ok & pok
+                mx = np.floor(np.float32(0.5) * (gxl + pgx) + np.float32(0.5)).astype(int)
+                my = np.floor(np.float32(0.5) * (gyl + pgy) + np.float32(0.5)).astype(int)
+                mz = np.zeros((h, w), np.float32)
+                for k in range(nlev + 1):
+                    at = lk & (lev == k)
+                    if at.any():
+                        mz[at] = levels[k][my[at], mx[at]]
+                qs = qz + pqz
+                lk &= np.abs(mz * qs - np.float32(2) * qz * pqz) <= tl * qs
+                lo_, hi_ = np.minimum(bl, pbl), np.maximum(bl, pbl)  # between the fronts
+                mask |= np.where(lk, ((one << hi_) - one) & ~((one << lo_) - one), np.uint64(0))
+                pok, pbl, pqz, pte, pgx, pgy = ok, bl, qz, te32, gxl, gyl
         set_bits = np.zeros((h, w))
         for b in range(SECTORS):
             set_bits += ((mask >> np.uint64(b)) & np.uint64(1)).astype(np.float64)
