@@ -387,7 +387,7 @@ __kernel GFX_ARCH_ATTR void ssao_main(__global const float* restrict zt,
     float bias = prm[PRM_BIAS], bias2 = bias * bias * (bias > 0.0f ? 1.0f : -1.0f);
 #endif
     float spc = prm[PRM_SPACING];
-    float lnk = prm[PRM_LINK];
+    float lnk = prm[PRM_LINK], ltm = prm[PRM_LINK_TMAX];
 #if SCALE
     float scl = prm[PRM_SCALE];
 #endif
@@ -479,12 +479,12 @@ __kernel GFX_ARCH_ATTR void ssao_main(__global const float* restrict zt,
             mask |= AS_VU(ok) & mh & ~ml;
 #if LINK
             // linked points: two consecutive occluders (or the pixel and its first one) are
-            // one surface when the depth at the screen midpoint between them lies within
-            // link x the larger thickness of the line joining them (a plane's depth is the
-            // harmonic mean of its ends' there, |mz - 2 qz pqz / (qz + pqz)| <= tl); that
-            // surface also hides the directions between their fronts, which sparse steps
-            // otherwise leave open between slabs. A gap, a far wall behind, fails the test.
-            vf tl = lnk * V8_MAX(te, pte), qs = qz + pqz;
+            // one surface when the depth at the screen midpoint between them lies within tl =
+            // link x the larger thickness (at most PRM_LINK_TMAX) of the line joining them (a
+            // plane's depth is the harmonic mean of its ends' there, |mz - 2 qz pqz / (qz +
+            // pqz)| <= tl); that surface also hides the directions between their fronts, which
+            // sparse steps otherwise leave open between slabs. A gap, a far wall behind, fails.
+            vf tl = lnk * V8_MIN(V8_MAX(te, pte), (vf)(ltm)), qs = qz + pqz;
             vi lk = ok & pok;
             vi mi = ((qy + pqy + 1) >> 1) * lw + ((qx + pqx + 1) >> 1);
             vf mz = VN_GATHER_IF(zt, 2 * (lo + mi), lk);

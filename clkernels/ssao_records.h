@@ -36,7 +36,10 @@
 // linking: consecutive occluders count as one surface where the depth midway between them
 // is within this times the larger of their thicknesses of the line joining them (ssao_main)
 #define PRM_LINK 16
+// the largest thickness that tolerance takes (with the back-face buffer the flat thickness:
+// an exact thickness as deep as the object would accept any pair; SOLID otherwise)
+#define PRM_LINK_TMAX 17
 // floats in the record
-#define PRM_N 17
+#define PRM_N 18
 
 #endif

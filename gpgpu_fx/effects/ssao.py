@@ -218,7 +218,7 @@ def main_options(steps: int, tun: Tuning, scale: bool, bias: bool, lanes: int = 
 
 
 def param_record(tun: Tuning, radius: float, max_px: float, seed: int, intensity: float,
-                 scale: float, bias: float) -> np.ndarray:
+                 scale: float, bias: float, back: bool = False) -> np.ndarray:
     """The parameter record ssao_main and ssao_thickness read (layout:
     ``clkernels/ssao_records.h``), in world units."""
     o = _records()
@@ -239,6 +239,9 @@ def param_record(tun: Tuning, radius: float, max_px: float, seed: int, intensity
     rec[o["PRM_CHORD_K"]] = tun.chord_k
     rec[o["PRM_CHORD_R"]] = tun.chord_radius * radius
     rec[o["PRM_LINK"]] = tun.link
+    # with the exact thickness of a back-face buffer the link's tolerance is capped at the
+    # flat thickness (fit split, 16 samples: pooled RMSE 0.048 capped, 0.076 not, 0.051 unlinked)
+    rec[o["PRM_LINK_TMAX"]] = tun.thick_max * radius if back else SOLID
     return rec
 
 
@@ -482,7 +485,7 @@ def ssao_tuned(position, normal, tun: Tuning, *, samples: int = 16, radius: floa
 
     step = 2 if half_res else 1
     max_px = tun.max_radius * max(h, w) / step
-    prm_host = param_record(tun, radius, max_px, seed, intensity, scale, bias)
+    prm_host = param_record(tun, radius, max_px, seed, intensity, scale, bias, bimg is not None)
     prm = _table(dev, ("prm", prm_host.tobytes()), lambda: prm_host[None])
     reach = max_px if tun.mips else 0.0
     full = _level(dev, pos, dimg, None if half_res else nrm, None if half_res else bimg, 1, tun.far,

@@ -212,7 +212,7 @@ def ign(x, y):
 
 def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_px: float,
               nlev: int, seed_xy: tuple[float, float], intensity: float, scale: float,
-              bias: float) -> np.ndarray:
+              bias: float, link_tmax: float = SOLID) -> np.ndarray:
     """AO of one level (see ``clkernels/ssao.cl``): one slice per pixel, both sides marched
     in ``steps`` steps, each sample a slab of thickness T behind it, cut to the ray
     length, consecutive points on one surface linked, the slabs and links united in
@@ -336,7 +336,7 @@ def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_
                 # link x their larger thickness of the line joining them (the harmonic mean
                 # of their depths), so one surface that also hides what lies between them
                 te32 = te.astype(np.float32)
-                tl = link * np.maximum(te32, pte)
+                tl = link * np.minimum(np.maximum(te32, pte), np.float32(link_tmax))
                 lk = ok & pok
                 mx = np.floor(np.float32(0.5) * (gxl + pgx) + np.float32(0.5)).astype(int)
                 my = np.floor(np.float32(0.5) * (gyl + pgy) + np.float32(0.5)).astype(int)
@@ -452,8 +452,10 @@ def ssao(position, normal, *, samples: int = 16, radius: float = 1.0, depth=None
                                     prm["chord_k"], prm["chord_radius"] * radius)
     max_px = prm["max_radius"] * max(h, w) / step
     nlev = len(depth_levels(z.shape[1], z.shape[0], max_px if prm["mips"] else 0.0)) - 1
+    # the link's tolerance capped at the flat thickness with an exact one (clkernels/ssao_records.h)
+    tmax = prm["thick_max"] * radius if back_position is not None else SOLID
     ao = occlusion(z, t_buf, n, lcam, radius, samples // 2, prm, max_px, nlev, noise_offsets(seed),
-                   intensity, scale, bias)
+                   intensity, scale, bias, tmax)
     if half_res:
         ao = upsample(ao, z, z_full)
     if blur_radius:
