@@ -280,6 +280,17 @@ def test_linking_only_adds_occlusion(name, scenes):
     assert (a1[sc.valid] < a0[sc.valid] - 0.02).mean() > 0.01
 
 
+@pytest.mark.parametrize("seed", [0, 5])
+def test_step_jitter_is_independent_of_the_slice_angle(seed):
+    # each slice direction must see its steps at every distance: the joint histogram of the
+    # two noise values over a frame is flat (it had empty bins when r2 was IGN at a shifted
+    # pixel, r1 plus 0.5-0.7 of a turn)
+    ys, xs = np.mgrid[0:180, 0:320].astype(np.float32)
+    r1, r2 = ref.slice_noise(xs, ys, ref.noise_offsets(seed))
+    hist, _, _ = np.histogram2d(r1.ravel(), r2.ravel(), bins=8, range=[[0, 1], [0, 1]])
+    assert 0.85 * r1.size / 64 < hist.min() and hist.max() < 1.15 * r1.size / 64
+
+
 def test_depth_levels_layout():
     lv = fx.depth_levels(101, 77, 300.0)  # offsets of 300 px: levels 1..3 (64, 128, 256)
     assert [(w, h) for _, w, h in lv] == [(101, 77), (51, 39), (26, 20), (13, 10)]

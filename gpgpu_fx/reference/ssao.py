@@ -210,6 +210,13 @@ def ign(x, y):
     return (r - np.floor(r)).astype(np.float32)
 
 
+def slice_noise(xs, ys, seed_xy: tuple[float, float]):
+    """A pixel's two noise values (float32): r1 the slice angle's, r2 the step jitter's. r2 is
+    IGN with the weights transposed: IGN at a shifted pixel is r1 plus a near constant."""
+    gx, gy = xs + f32(seed_xy[0]), f32(seed_xy[1]) + ys
+    return ign(gx, gy), ign(gy + f32(5.588238), gx + f32(5.588238))
+
+
 def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_px: float,
               nlev: int, seed_xy: tuple[float, float], intensity: float, scale: float,
               bias: float, link_tmax: float = SOLID) -> np.ndarray:
@@ -226,10 +233,8 @@ def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_
     V = -p / np.linalg.norm(p, axis=-1, keepdims=True)
     nn = n.astype(np.float64)
     nv = np.maximum((nn * V).sum(-1), 0.0)
-    gx_, gy_ = xs + f32(seed_xy[0]), f32(seed_xy[1]) + ys
-    r1 = ign(gx_, gy_)
-    # the jitter's noise transposed: IGN at a shifted pixel is the angle's plus a near constant
-    r2 = ign(gy_ + f32(5.588238), gx_ + f32(5.588238)).astype(np.float64)
+    r1, r2 = slice_noise(xs, ys, seed_xy)
+    r2 = r2.astype(np.float64)
     phi = np.pi * r1.astype(np.float64)
     sdx, sdy = np.cos(phi), np.sin(phi)
     e = np.stack([sdx / fx, sdy / fy, np.zeros_like(sdx)], -1)
