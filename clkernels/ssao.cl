@@ -387,13 +387,13 @@ __kernel GFX_ARCH_ATTR void ssao_main(__global const float* restrict zt,
     float bias = prm[PRM_BIAS], bias2 = bias * bias * (bias > 0.0f ? 1.0f : -1.0f);
 #endif
     float spc = prm[PRM_SPACING];
-    float lnk = prm[PRM_LINK], ltm = prm[PRM_LINK_TMAX];
 #if SCALE
     float scl = prm[PRM_SCALE];
 #endif
 #if LINK
     // the pixel's own thickness, and its point of the level's grid (clamped: the rounding
     // may put it one past the level's last)
+    float lnk = prm[PRM_LINK], ltm = prm[PRM_LINK_TMAX];
     vf tp = VN_GATHER(zt, 2 * (row + xc) + 1);
     vi px0 = V8_MIN(CONVERT_VI(xl), lw - 1), py0 = V8_MIN(CONVERT_VI(yl), lh - 1);
 #endif

@@ -264,6 +264,12 @@ def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_
         """The cosine-weighted weight from V to angle th on side g (GTAO's arc)."""
         return 0.5 * (nv * np.sin(th) ** 2 + g * L * np.sin(gam) * (th - np.sin(th) * np.cos(th)))
 
+    # for linking: each pixel's level grid step, and its own point of that grid (clamped:
+    # the rounding may put it one past the level's last)
+    lstep = (2.0 ** lev).astype(np.float32)
+    lsize = np.array([lv.shape for lv in levels])[lev]
+    px0 = np.minimum(np.floor(xs / lstep + 0.5), lsize[..., 1] - 1).astype(np.float32)
+    py0 = np.minimum(np.floor(ys / lstep + 0.5), lsize[..., 0] - 1).astype(np.float32)
     vis = np.zeros((h, w))
     opn = np.zeros((h, w))
     for g in (1.0, -1.0):
@@ -271,17 +277,11 @@ def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_
         wt = w_of(tht, g)
         mask = np.zeros((h, w), np.uint64)
         # the previous point of this side for linking, first the pixel itself (at the
-        # tangent line, on its level's grid, clamped to the level)
+        # tangent line)
         link = np.float32(prm["link"])
         pok = fg.copy()
         pbl = np.full((h, w), SECTORS, np.uint64)
-        pqz, pte = z.astype(np.float32), t_buf.astype(np.float32)
-        pgx, pgy = np.zeros((h, w), np.float32), np.zeros((h, w), np.float32)
-        for k in range(nlev + 1):
-            lh, lw = levels[k].shape
-            pgx = np.where(lev == k, np.minimum(np.floor(xs / 2.0 ** k + 0.5), lw - 1), pgx)
-            pgy = np.where(lev == k, np.minimum(np.floor(ys / 2.0 ** k + 0.5), lh - 1), pgy)
-        pgx, pgy = pgx.astype(np.float32), pgy.astype(np.float32)
+        pqz, pte, pgx, pgy = z.astype(np.float32), t_buf.astype(np.float32), px0, py0
         for j in range(steps):
             u = (j + r2) / steps
             t = g * u * ((1 - prm["spacing"]) + prm["spacing"] * u)
@@ -289,8 +289,6 @@ def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_
             tq = np.zeros((h, w), np.float32)
             gxq = np.zeros((h, w))
             gyq = np.zeros((h, w))
-            gxl = np.zeros((h, w), np.float32)  # in level pixels
-            gyl = np.zeros((h, w), np.float32)
             inside = np.zeros((h, w), bool)
             for k in range(nlev + 1):
                 at = lev == k
@@ -306,7 +304,6 @@ def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_
                 qz = np.where(at, levels[k][cqy, cqx], qz)
                 tq = np.where(at, tlev[k][cqy, cqx], tq)
                 gxq, gyq = np.where(at, gx * s, gxq), np.where(at, gy * s, gyq)
-                gxl, gyl = np.where(at, gx, gxl), np.where(at, gy, gyl)
                 inside |= at & ins
             # d = q - p as (qz - z) uq + z (uq - up): exact zero on the pixel itself
             dz = qz.astype(np.float64) - zz
@@ -341,6 +338,7 @@ def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_
                 # link x their larger thickness of the line joining them (the harmonic mean
                 # of their depths), so one surface that also hides what lies between them
                 te32 = te.astype(np.float32)
+                gxl, gyl = (gxq / lstep).astype(np.float32), (gyq / lstep).astype(np.float32)
                 tl = link * np.minimum(np.maximum(te32, pte), np.float32(link_tmax))
                 lk = ok & pok
                 mx = np.floor(np.float32(0.5) * (gxl + pgx) + np.float32(0.5)).astype(int)
