@@ -61,9 +61,8 @@ uint8 __attribute__((overloadable)) gfx_v8_popcount(uint8 x) __asm("llvm.ctpop.v
 #define V8_CLAMP(v, lo, hi) V8_MIN(V8_MAX(v, lo), hi)
 // eight floats of the __global float buffer `buf` at the int8 indices `ix`: the AVX2
 // gather instruction where the target has it (its intrinsic, named as above), else one
-// load per lane (also under GFX_TARGET_ARCH, below, unless GFX_TARGET_AVX2 says that CPU
-// model has AVX2)
-#if defined(GFX_POCL) && defined(__AVX2__) && (!defined(GFX_TARGET_ARCH) || defined(GFX_TARGET_AVX2))
+// load per lane
+#if defined(GFX_POCL) && defined(__AVX2__)
 float8 __attribute__((overloadable)) gfx_v8_gather(float8 src, const __global char* base, int8 ix,
                                                    float8 mask, char scale)
     __asm("llvm.x86.avx2.gather.d.ps.256");
@@ -75,7 +74,7 @@ float8 __attribute__((overloadable)) gfx_v8_gather(float8 src, const __global ch
 #endif
 // the same gather with lanes off (m = 0) not read and 0 there, so the indices of those
 // lanes need no clamping
-#if defined(GFX_POCL) && defined(__AVX2__) && (!defined(GFX_TARGET_ARCH) || defined(GFX_TARGET_AVX2))
+#if defined(GFX_POCL) && defined(__AVX2__)
 #define V8_GATHER_IF(buf, ix, m) gfx_v8_gather((float8)(0.0f), (const __global char*)(buf), (ix), \
                                                as_float8(m), 4)
 #else
@@ -165,16 +164,6 @@ typedef float gfx_vf_unaligned __attribute__((ext_vector_type(VL), aligned(4)));
 #endif
 #endif
 
-// GFX_TARGET_ARCH (a -D build option, e.g. -DGFX_TARGET_ARCH=znver3): compile the kernel
-// a macro marks with GFX_ARCH_ATTR for that CPU model's code generation and cost tables,
-// to see what LLVM decides there (benchmarks/ssao_speed.py --target-cpu).
-#define GFX_STR2(x) #x
-#define GFX_STR(x) GFX_STR2(x)
-#if defined(GFX_POCL) && defined(GFX_TARGET_ARCH)
-#define GFX_ARCH_ATTR __attribute__((target("arch=" GFX_STR(GFX_TARGET_ARCH))))
-#else
-#define GFX_ARCH_ATTR
-#endif
 // ---- end of SSAO's wrappers ------------------------------------------------------------
 
 // Chris Wellons' lowbias32 integer hash: counter-based randomness for seeded, work-group

@@ -280,11 +280,11 @@ S_INLINE int depth_level(float rmax, int nlev) {
 // resolution); prm: the parameter record; lvl: the depth levels' pixel offsets, nlev of
 // them past level 0. VL pixels per work-item (8 or 16, a -D option): x = VL
 // get_global_id(0) + lane; each group of eight of them reads one depth level, whatever VL.
-__kernel GFX_ARCH_ATTR void ssao_main(__global const float* restrict zt,
-                                      __global const float* restrict nrm, int nch, int nsw,
-                                      int nstep, __constant float* cam, __constant float* prm,
-                                      int w, int h, __constant int* lvl, int nlev,
-                                      __global float* restrict out) {
+__kernel void ssao_main(__global const float* restrict zt,
+                        __global const float* restrict nrm, int nch, int nsw,
+                        int nstep, __constant float* cam, __constant float* prm,
+                        int w, int h, __constant int* lvl, int nlev,
+                        __global float* restrict out) {
     int y = get_global_id(1), x0 = VL * get_global_id(0);
     if (x0 >= w || y >= h) return;
     int row = y * w;
