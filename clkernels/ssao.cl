@@ -276,6 +276,30 @@ S_INLINE int depth_level(float rmax, int nlev) {
     return L < 0 ? 0 : (L > nlev ? nlev : L);
 }
 
+// Step j of a side: the sample's point of the level's grid (level 0: the nearest pixel),
+// kept in float (gx, gy) to spare conversions, as ints (qx, qy), whether it is on the
+// level, and its (z, T) index qi.
+#define S_GRID_POINT(j)                                                                    \
+    vf u = ((float)(j) + r2) * (1.0f / (float)STEPS);                                      \
+    vf t = g * u * ((1.0f - spc) + spc * u);                                               \
+    vf gx = VN_FLOOR(xl + t * rsx), gy = VN_FLOOR(yl + t * rsy);                           \
+    vi qx = CONVERT_VI(gx), qy = CONVERT_VI(gy);                                           \
+    vi inside = (qx >= 0) & (qx < lw) & (qy >= 0) & (qy < lh);                             \
+    vi qi = 2 * (lo + qy * lw + qx);
+// the (z, T) index of the level's grid point midway between (ax_, ay_) and (bx_, by_)
+#define S_MIDPOINT(ax_, ay_, bx_, by_)                                                     \
+    (2 * (lo + (((ay_) + (by_) + 1) >> 1) * lw + (((ax_) + (bx_) + 1) >> 1)))
+// On PoCL at eight pixels a work-item (AVX2 and the like, 16 vector registers) a side
+// first computes every step's grid point and gathers, then the steps' arithmetic: the
+// gathers are in flight together instead of each step waiting for its own, with the same
+// output. At sixteen (AVX-512) the arrays of zmm values cost more than they save
+// (docs/pocl.md#avx2); other devices keep the single pass (not measured there).
+#if VL == 8 && defined(GFX_POCL)
+#define GATHER_AHEAD 1
+#else
+#define GATHER_AHEAD 0
+#endif
+
 // ssao_main: see the top of the file. cam: the camera record (level nstep: 1 full, 2 half
 // resolution); prm: the parameter record; lvl: the depth levels' pixel offsets, nlev of
 // them past level 0. VL pixels per work-item (8 or 16, a -D option): x = VL
@@ -418,23 +442,41 @@ __kernel void ssao_main(__global const float* restrict zt,
         vi pok = fg, pqx = px0, pqy = py0;
         vf pqz = z, pte = tp;
 #endif
+#if GATHER_AHEAD
+        vf gxa[STEPS], gya[STEPS], qza[STEPS], tqa[STEPS];
+#if LINK
+        // the link's midpoint depth, gathered where both ends are on the level (a superset
+        // of the linked lanes below)
+        vf mza[STEPS];
+        vi pin = (vi)(-1);
+#endif
+#pragma unroll
+        for (int j = 0; j < STEPS; j++) {
+            S_GRID_POINT(j)
+            gxa[j] = gx; gya[j] = gy;
+            qza[j] = VN_GATHER_IF(zt, qi, inside);
+            tqa[j] = VN_GATHER_IF(zt, qi + 1, inside);
+#if LINK
+            mza[j] = VN_GATHER_IF(zt, S_MIDPOINT(qx, qy, pqx, pqy), inside & pin);
+            pin = inside; pqx = qx; pqy = qy;
+#endif
+        }
+#endif
         // unrolled: each step's constants fold, and the gathers of several steps are in
         // flight at once
 #pragma unroll
         for (int j = 0; j < STEPS; j++) {
-            vf u = ((float)j + r2) * (1.0f / (float)STEPS);
-            vf t = g * u * ((1.0f - spc) + spc * u);
-            // the sample: the nearest point of the level's grid (level 0: the nearest
-            // pixel), kept in float to spare conversions; its depth and thickness (lanes
-            // off screen gather nothing: their depth 0 fails the test below); d = q - p
-            // as (qz - z) uq + z (uq - up), the pixel offset exact (a sample on the pixel
-            // itself is d = 0, whatever the compiler contracts), since the difference of two
-            // far, nearly equal positions loses every digit otherwise
-            vf gx = VN_FLOOR(xl + t * rsx), gy = VN_FLOOR(yl + t * rsy);
-            vi qx = CONVERT_VI(gx), qy = CONVERT_VI(gy);
-            vi inside = (qx >= 0) & (qx < lw) & (qy >= 0) & (qy < lh);
-            vi qi = 2 * (lo + qy * lw + qx);
+            // the sample's grid point, its depth and thickness (lanes off screen gather
+            // nothing: their depth 0 fails the test below); d = q - p as (qz - z) uq + z (uq
+            // - up), the pixel offset exact (a sample on the pixel itself is d = 0, whatever
+            // the compiler contracts), since the difference of two far, nearly equal
+            // positions loses every digit otherwise
+#if GATHER_AHEAD
+            vf gx = gxa[j], gy = gya[j], qz = qza[j], tq = tqa[j];
+#else
+            S_GRID_POINT(j)
             vf qz = VN_GATHER_IF(zt, qi, inside), tq = VN_GATHER_IF(zt, qi + 1, inside);
+#endif
             vf dz = qz - z;
             vf d0 = dz * (gx * lsx + ax) + z * ((gx * ls - xf) * ifx);
             vf d1 = dz * (gy * lsy + ay) + z * ((gy * ls - yf) * ify);
@@ -486,12 +528,16 @@ __kernel void ssao_main(__global const float* restrict zt,
             // sparse steps otherwise leave open between slabs. A gap, a far wall behind, fails.
             vf tl = lnk * V8_MIN(V8_MAX(te, pte), (vf)(ltm)), qs = qz + pqz;
             vi lk = ok & pok;
-            vi mi = ((qy + pqy + 1) >> 1) * lw + ((qx + pqx + 1) >> 1);
-            vf mz = VN_GATHER_IF(zt, 2 * (lo + mi), lk);
+#if GATHER_AHEAD
+            vf mz = mza[j];
+#else
+            vf mz = VN_GATHER_IF(zt, S_MIDPOINT(qx, qy, pqx, pqy), lk);
+            pqx = qx; pqy = qy;
+#endif
             lk &= VN_FABS(mz * qs - 2.0f * qz * pqz) <= tl * qs;
             // the sectors between the two fronts: the two masks of the sectors below each
             mask |= AS_VU(lk) & (ml ^ pml);
-            pml = ml; pok = ok; pqz = qz; pte = te; pqx = qx; pqy = qy;
+            pml = ml; pok = ok; pqz = qz; pte = te;
 #endif
         }
         vis += wt * (1.0f - CONVERT_VF(VN_POPCOUNT(mask)) * (1.0f / (float)SECTORS));
