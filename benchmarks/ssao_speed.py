@@ -221,6 +221,9 @@ def rebuild_kernels(cache: Path, cpu: str) -> list[Path]:
     if not m or int(m.group(1)) != llvm_major():
         sys.exit(f"ssao_speed: {llc} is LLVM {m.group(1) if m else '?'}, PoCL's is "
                  f"{llvm_major()}: it cannot read PoCL's bitcode")
+    known = subprocess.run([llc, "-march=x86-64", "-mcpu=help"], capture_output=True, text=True)
+    if not re.search(rf"^\s+{re.escape(cpu)}\s", known.stdout + known.stderr, re.M):
+        sys.exit(f"ssao_speed: {llc} (LLVM {m.group(1)}) does not know the CPU model {cpu}")
     out = []
     for bc in cache.rglob("parallel.bc"):
         so = bc.parent / f"{bc.parent.parent.name}.so"
