@@ -277,14 +277,17 @@ S_INLINE int depth_level(float rmax, int nlev) {
 }
 
 // Step j of a side: the sample's point of the level's grid (level 0: the nearest pixel),
-// kept in float (gx, gy) to spare conversions, as ints (qx, qy), whether it is on the
-// level, and its (z, T) index qi.
+// kept in float (gx, gy) to spare conversions, as ints (qx, qy), and its (z, T) index qi.
+// A step past the image's edge takes the edge's point (clamp to edge, as texture sampling
+// does): that is a true surface point, tested like any other, where the step off screen
+// would hide nothing, and near the edges with a long ray most of a side's steps are off
+// screen.
 #define S_GRID_POINT(j)                                                                    \
     vf u = ((float)(j) + r2) * (1.0f / (float)STEPS);                                      \
     vf t = g * u * ((1.0f - spc) + spc * u);                                               \
-    vf gx = VN_FLOOR(xl + t * rsx), gy = VN_FLOOR(yl + t * rsy);                           \
+    vf gx = V8_CLAMP(VN_FLOOR(xl + t * rsx), (vf)(0.0f), lxm);                             \
+    vf gy = V8_CLAMP(VN_FLOOR(yl + t * rsy), (vf)(0.0f), lym);                             \
     vi qx = CONVERT_VI(gx), qy = CONVERT_VI(gy);                                           \
-    vi inside = (qx >= 0) & (qx < lw) & (qy >= 0) & (qy < lh);                             \
     vi qi = 2 * (lo + qy * lw + qx);
 // the (z, T) index of the level's grid point midway between (ax_, ay_) and (bx_, by_)
 #define S_MIDPOINT(ax_, ay_, bx_, by_)                                                     \
@@ -402,6 +405,7 @@ __kernel void ssao_main(__global const float* restrict zt,
     vi lo = VN_HALVES(lvl[La], lvl[Lb]);
     vi step = (vi)(1) << L;
     vi lw = (w + step - 1) >> L, lh = (h + step - 1) >> L;
+    vf lxm = CONVERT_VF(lw - 1), lym = CONVERT_VF(lh - 1);  // the level's last column, row
     vf ls = CONVERT_VF(step), li = 1.0f / ls;
     vf rsx = radx * sdx * li, rsy = rady * sdy * li;  // offsets in level pixels
     vf xl = xf * li + 0.5f, yl = yf * li + 0.5f;     // + 0.5: rounding to the nearest below
@@ -445,20 +449,17 @@ __kernel void ssao_main(__global const float* restrict zt,
 #if GATHER_AHEAD
         vf gxa[STEPS], gya[STEPS], qza[STEPS], tqa[STEPS];
 #if LINK
-        // the link's midpoint depth, gathered where both ends are on the level (a superset
-        // of the linked lanes below)
-        vf mza[STEPS];
-        vi pin = (vi)(-1);
+        vf mza[STEPS];  // the link's midpoint depth (used only where the two are linked)
 #endif
 #pragma unroll
         for (int j = 0; j < STEPS; j++) {
             S_GRID_POINT(j)
             gxa[j] = gx; gya[j] = gy;
-            qza[j] = VN_GATHER_IF(zt, qi, inside);
-            tqa[j] = VN_GATHER_IF(zt, qi + 1, inside);
+            qza[j] = VN_GATHER(zt, qi);
+            tqa[j] = VN_GATHER(zt, qi + 1);
 #if LINK
-            mza[j] = VN_GATHER_IF(zt, S_MIDPOINT(qx, qy, pqx, pqy), inside & pin);
-            pin = inside; pqx = qx; pqy = qy;
+            mza[j] = VN_GATHER(zt, S_MIDPOINT(qx, qy, pqx, pqy));
+            pqx = qx; pqy = qy;
 #endif
         }
 #endif
@@ -466,16 +467,16 @@ __kernel void ssao_main(__global const float* restrict zt,
         // flight at once
 #pragma unroll
         for (int j = 0; j < STEPS; j++) {
-            // the sample's grid point, its depth and thickness (lanes off screen gather
-            // nothing: their depth 0 fails the test below); d = q - p as (qz - z) uq + z (uq
-            // - up), the pixel offset exact (a sample on the pixel itself is d = 0, whatever
-            // the compiler contracts), since the difference of two far, nearly equal
-            // positions loses every digit otherwise
+            // the sample's grid point, its depth and thickness (background: depth 0, which
+            // fails the test below); d = q - p as (qz - z) uq + z (uq - up), the pixel
+            // offset exact (a sample on the pixel itself is d = 0, whatever the compiler
+            // contracts), since the difference of two far, nearly equal positions loses
+            // every digit otherwise
 #if GATHER_AHEAD
             vf gx = gxa[j], gy = gya[j], qz = qza[j], tq = tqa[j];
 #else
             S_GRID_POINT(j)
-            vf qz = VN_GATHER_IF(zt, qi, inside), tq = VN_GATHER_IF(zt, qi + 1, inside);
+            vf qz = VN_GATHER(zt, qi), tq = VN_GATHER(zt, qi + 1);
 #endif
             vf dz = qz - z;
             vf d0 = dz * (gx * lsx + ax) + z * ((gx * ls - xf) * ifx);
@@ -486,7 +487,7 @@ __kernel void ssao_main(__global const float* restrict zt,
             vf dv = dvv + cv * da;
             vf sx = d0 * ge0 + d1 * ge1 - gev * dvv + gs * da;
             vf q2 = dv * dv + sx * sx;
-            // on screen and in front (qz > 0), not rounded far out of the plane or to the
+            // in front (qz > 0: not background), not rounded far out of the plane or to the
             // other side (a sample below the tangent plane hides nothing: its sectors are
             // past the tangent line)
             vi ok = (qz > 0.0f) & (q2 > 0.25f * l2) & (sx > 0.0f);

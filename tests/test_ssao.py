@@ -463,6 +463,21 @@ def test_sphere_on_a_plane_bar():
         assert _sphere_on_plane_rmse(w, h, 1.0)[0] <= 0.05
 
 
+def test_a_wall_cut_by_the_image_edge_still_occludes_the_floor():
+    """A step past the image's edge takes the edge's point (clamp to edge), so cropping the
+    wall scene until only the wall's last rows stay at the top keeps most of the floor's
+    occlusion beside that edge (steps off screen that hid nothing kept far less of it)."""
+    sc = g.wall(W, H)
+    full = fx.ssao(sc.position, sc.normal, radius=1.0, blur=0)
+    r0 = 40  # the crop's first row: two or three rows of wall above the floor at the left
+    crop = fx.ssao(sc.position[r0:], sc.normal[r0:], radius=1.0, blur=0)
+    near = sc.prim_id[r0:] == 0
+    near[10:] = False
+    near[:, 40:] = False
+    assert near.sum() > 100
+    assert 1 - crop[near].mean() >= 0.7 * (1 - full[r0:][near].mean())
+
+
 def test_sphere_just_before_a_wall_occludes_it():
     """A sphere as large as the ray length is doubly convex, so it gets its chord as its
     thickness and its hidden back half occludes the wall 0.25 behind it near the outline

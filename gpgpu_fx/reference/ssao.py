@@ -221,9 +221,9 @@ def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_
               nlev: int, seed_xy: tuple[float, float], intensity: float, scale: float,
               bias: float, link_tmax: float = SOLID) -> np.ndarray:
     """AO of one level (see ``clkernels/ssao.cl``): one slice per pixel, both sides marched
-    in ``steps`` steps, each sample a slab of thickness T behind it, cut to the ray
-    length, consecutive points on one surface linked, the slabs and links united in
-    equal-weight sector masks; 1 = open."""
+    in ``steps`` steps (a step past the image's edge takes the edge's point), each sample
+    a slab of thickness T behind it, cut to the ray length, consecutive points on one
+    surface linked, the slabs and links united in equal-weight sector masks; 1 = open."""
     h, w = z.shape
     ys, xs = np.mgrid[0:h, 0:w].astype(np.float32)
     fg = (z > 0) & (n != 0).any(-1)
@@ -289,22 +289,19 @@ def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_
             tq = np.zeros((h, w), np.float32)
             gxq = np.zeros((h, w))
             gyq = np.zeros((h, w))
-            inside = np.zeros((h, w), bool)
             for k in range(nlev + 1):
                 at = lev == k
                 if not at.any():
                     continue
                 s = 2.0 ** k
                 lh, lw = levels[k].shape
-                gx = np.floor((xs + t * radx * sdx) / s + 0.5)
-                gy = np.floor((ys + t * rady * sdy) / s + 0.5)
+                # a step past the image's edge takes the edge's point (clamp to edge)
+                gx = np.clip(np.floor((xs + t * radx * sdx) / s + 0.5), 0, lw - 1)
+                gy = np.clip(np.floor((ys + t * rady * sdy) / s + 0.5), 0, lh - 1)
                 qx, qy = gx.astype(int), gy.astype(int)
-                ins = (qx >= 0) & (qx < lw) & (qy >= 0) & (qy < lh)
-                cqx, cqy = np.clip(qx, 0, lw - 1), np.clip(qy, 0, lh - 1)
-                qz = np.where(at, levels[k][cqy, cqx], qz)
-                tq = np.where(at, tlev[k][cqy, cqx], tq)
+                qz = np.where(at, levels[k][qy, qx], qz)
+                tq = np.where(at, tlev[k][qy, qx], tq)
                 gxq, gyq = np.where(at, gx * s, gxq), np.where(at, gy * s, gyq)
-                inside |= at & ins
             # d = q - p as (qz - z) uq + z (uq - up): exact zero on the pixel itself
             dz = qz.astype(np.float64) - zz
             d = np.stack([dz * (gxq + 0.5 - cx) / fx + zz * (gxq - xs) / fx,
@@ -314,7 +311,7 @@ def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_
             dv = (d2 * V).sum(-1)
             sx = g * (d2 * o).sum(-1)
             q2 = dv * dv + sx * sx
-            ok = inside & (qz > 0) & (q2 > 0.25 * l2) & (sx > 0) & fg
+            ok = (qz > 0) & (q2 > 0.25 * l2) & (sx > 0) & fg
             if bias:
                 dn = (d * nn).sum(-1)
                 ok &= dn * np.abs(dn) > np.sign(bias) * bias * bias * q2
