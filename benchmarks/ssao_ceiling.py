@@ -32,6 +32,11 @@ scene is the best correlation over the thicknesses; each scene's figures are mer
 the JSON file (``--json``) as ``{"cycles": {name: {...}}}``, which the calibration and the
 bench read through :func:`gpgpu_fx.scenes.cycles.ceilings`.
 
+``--edge clamp`` (with ``--cycles``): a ray point off screen is tested against the tangent
+plane of the nearest edge pixel instead of hiding nothing, as if the surface at the edge went
+on (what the estimator's clamp to edge assumes, more fully); merged into the JSON's
+``cycles_edge_clamp`` section. The calibration and the bench read the open ceilings.
+
 Cost: numpy, one core; the seconds per scene are printed (and kept in the JSON);
 ``--rays 64`` for a quick look.
 """
@@ -74,11 +79,13 @@ def _cosine_rays(n: np.ndarray, rays: int, rng: np.random.Generator, phase: np.n
 
 def march(P: np.ndarray, N: np.ndarray, mask: np.ndarray, focal: float, ray_len: float,
           thicknesses, *, rays: int = 256, steps: int = 24, seed: int = 0,
-          zback: np.ndarray | None = None) -> dict:
+          zback: np.ndarray | None = None, edge: str = "open") -> dict:
     """Screen-marched occlusion of each foreground pixel of a view-space G-buffer (camera
     looking down +z, y down, principal point at the centre, ``focal`` in pixels) for every
     thickness in ``thicknesses`` (and ``"back"`` when ``zback``, the back-face depth, is
-    given): dict of H x W float64 occluded fractions, background 0."""
+    given): dict of H x W float64 occluded fractions, background 0. ``edge``: a ray point
+    off screen hides nothing (``"open"``) or is tested against the tangent plane of the
+    nearest edge pixel (``"clamp"``: the surface at the edge goes on)."""
     h, w = mask.shape
     P = np.asarray(P, np.float64)
     N = np.asarray(N, np.float64)
@@ -113,7 +120,7 @@ def march(P: np.ndarray, N: np.ndarray, mask: np.ndarray, focal: float, ray_len:
             inv = focal / np.where(front, qz, 1.0)
             xs = np.floor(qx * inv + w / 2)
             ys = np.floor(qy * inv + h / 2)
-            on = front & (xs >= 0) & (xs < w) & (ys >= 0) & (ys < h)
+            on = front & ((edge == "clamp") | ((xs >= 0) & (xs < w) & (ys >= 0) & (ys < h)))
             flat = (np.clip(ys, 0, h - 1) * w + np.clip(xs, 0, w - 1)).astype(np.intp)
             g = plane[flat]
             with np.errstate(divide="ignore", invalid="ignore"):
@@ -223,7 +230,7 @@ def _cycles(a) -> dict:
         g = cycles.load(path)
         t0 = time.perf_counter()
         occ = march(g.view_position(), g.view_normal(), g.mask, g.focal_px, g.ao_distance, thick,
-                    rays=a.rays, steps=a.steps)
+                    rays=a.rays, steps=a.steps, edge=a.edge)
         per = {}
         for k, v in occ.items():
             ao = 1.0 - v
@@ -240,7 +247,7 @@ def _cycles(a) -> dict:
                   f"T={k} {v['correlation']:.3f}/{v['rmse']:.3f}" for k, v in per.items())
               + f"  [{res[g.name]['seconds']:.0f} s]", flush=True)
         if a.json:
-            _merge(a.json, "cycles", {g.name: res[g.name]})
+            _merge(a.json, "cycles" if a.edge == "open" else f"cycles_edge_{a.edge}", {g.name: res[g.name]})
     return res
 
 
@@ -267,6 +274,10 @@ def main() -> None:
     ap.add_argument("--json", type=Path, default=None,
                     help="merge the figures into this JSON file (--cycles default: "
                          "benchmarks/data/ceilings.json)")
+    ap.add_argument("--edge", choices=("open", "clamp"), default="open",
+                    help="a ray point off screen hides nothing (open, the ceiling the calibration "
+                         "reads) or meets the nearest edge pixel's tangent plane (clamp; --cycles "
+                         "merges it into the JSON's cycles_edge_clamp section)")
     ap.add_argument("--random", action="store_true",
                     help="the random analytic validation scenes instead (thicknesses in units of "
                          "each scene's object size)")
