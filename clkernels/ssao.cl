@@ -277,18 +277,28 @@ S_INLINE int depth_level(float rmax, int nlev) {
 }
 
 // Step j of a side: the sample's point of the level's grid (level 0: the nearest pixel),
-// kept in float (gx, gy) to spare conversions, as ints (qx, qy), and its (z, T) index qi.
-// A step past the image's edge takes the edge's point (clamp to edge, as texture sampling
-// does): that is a true surface point, tested like any other, where the step off screen
-// would hide nothing, and near the edges with a long ray most of a side's steps are off
-// screen.
+// kept in float (gxu, gyu) to spare conversions, and clamped to the image (gx, gy; as ints
+// qx, qy) with its (z, T) index qi. A step past the image's edge reads the edge pixel and
+// carries the edge's plane on (below): near the edges with a long ray most of a side's
+// steps are off screen, where they would otherwise hide nothing.
 #define S_GRID_POINT(j)                                                                    \
     vf u = ((float)(j) + r2) * (1.0f / (float)STEPS);                                      \
     vf t = g * u * ((1.0f - spc) + spc * u);                                               \
-    vf gx = V8_CLAMP(VN_FLOOR(xl + t * rsx), (vf)(0.0f), lxm);                             \
-    vf gy = V8_CLAMP(VN_FLOOR(yl + t * rsy), (vf)(0.0f), lym);                             \
+    vf gxu = VN_FLOOR(xl + t * rsx), gyu = VN_FLOOR(yl + t * rsy);                         \
+    vf gx = V8_CLAMP(gxu, (vf)(0.0f), lxm), gy = V8_CLAMP(gyu, (vf)(0.0f), lym);           \
     vi qx = CONVERT_VI(gx), qy = CONVERT_VI(gy);                                           \
     vi qi = 2 * (lo + qy * lw + qx);
+// whether any lane of a vi is set
+S_INLINE int vn_any(vi v) {
+#if VL == 16
+    int8 a8 = v.lo | v.hi;
+#else
+    int8 a8 = v;
+#endif
+    int4 a4 = a8.lo | a8.hi;
+    int2 a2 = a4.lo | a4.hi;
+    return a2.x | a2.y;
+}
 // the (z, T) index of the level's grid point midway between (ax_, ay_) and (bx_, by_)
 #define S_MIDPOINT(ax_, ay_, bx_, by_)                                                     \
     (2 * (lo + (((ay_) + (by_) + 1) >> 1) * lw + (((ax_) + (bx_) + 1) >> 1)))
@@ -445,7 +455,27 @@ __kernel void ssao_main(__global const float* restrict zt,
         vu pml = SECTORS >= 32 ? (vu)(0xFFFFFFFFu) : (vu)((1u << (SECTORS & 31)) - 1u);
         vi pok = fg, pqx = px0, pqy = py0;
         vf pqz = z, pte = tp;
+        vi poff = (vi)(0);
 #endif
+        // whether any step of this side leaves the image for any lane: the last one does
+        // then (the steps go outward along a line, and the image is convex); and the normal
+        // of the edge pixel that last step is clamped to, in view space, for the plane the
+        // side carries on past the edge (one gather a side, not one a step)
+        int side_off;
+        vf e0 = 0.0f, e1 = 0.0f, e2 = 0.0f;
+        {
+            S_GRID_POINT(STEPS - 1)
+            vi offl = (gxu != gx) | (gyu != gy);
+            side_off = vn_any(offl);
+            if (side_off) {
+                vi ne = nch * ((qy << L) * nstep * nsw + (qx << L) * nstep);
+                vf E0 = VN_GATHER_IF(nrm, ne, offl), E1 = VN_GATHER_IF(nrm, ne + 1, offl);
+                vf E2 = VN_GATHER_IF(nrm, ne + 2, offl);
+                e0 = cam[CAM_ROT] * E0 + cam[CAM_ROT + 1] * E1 + cam[CAM_ROT + 2] * E2;
+                e1 = cam[CAM_ROT + 3] * E0 + cam[CAM_ROT + 4] * E1 + cam[CAM_ROT + 5] * E2;
+                e2 = cam[CAM_ROT + 6] * E0 + cam[CAM_ROT + 7] * E1 + cam[CAM_ROT + 8] * E2;
+            }
+        }
 #if GATHER_AHEAD
         vf gxa[STEPS], gya[STEPS], qza[STEPS], tqa[STEPS];
 #if LINK
@@ -454,7 +484,7 @@ __kernel void ssao_main(__global const float* restrict zt,
 #pragma unroll
         for (int j = 0; j < STEPS; j++) {
             S_GRID_POINT(j)
-            gxa[j] = gx; gya[j] = gy;
+            gxa[j] = gxu; gya[j] = gyu;
             qza[j] = VN_GATHER(zt, qi);
             tqa[j] = VN_GATHER(zt, qi + 1);
 #if LINK
@@ -473,11 +503,27 @@ __kernel void ssao_main(__global const float* restrict zt,
             // contracts), since the difference of two far, nearly equal positions loses
             // every digit otherwise
 #if GATHER_AHEAD
-            vf gx = gxa[j], gy = gya[j], qz = qza[j], tq = tqa[j];
+            vf gxu = gxa[j], gyu = gya[j], qz = qza[j], tq = tqa[j];
+            vf gx = V8_CLAMP(gxu, (vf)(0.0f), lxm), gy = V8_CLAMP(gyu, (vf)(0.0f), lym);
 #else
             S_GRID_POINT(j)
             vf qz = VN_GATHER(zt, qi), tq = VN_GATHER(zt, qi + 1);
 #endif
+            // off screen: the point where the eye ray through the step's own pixel meets
+            // the plane through the edge pixel it is clamped to with the side's edge normal
+            // (the surface at the edge goes on; open where the ray does not meet it in
+            // front), with that edge pixel's thickness
+            vi off = (gxu != gx) | (gyu != gy);
+            if (side_off) {
+                vi gm = off & (qz > 0.0f);
+                vf num = e0 * (gx * lsx + ax) + e1 * (gy * lsy + ay) + e2;
+                vf den = e0 * (gxu * lsx + ax) + e1 * (gyu * lsy + ay) + e2;
+                vf ze = qz * num / (gm ? den : (vf)(1.0f));
+                vi hit = gm & (num * den > 0.0f) & (ze > 0.0f) & (ze < 1e30f);
+                qz = off ? (hit ? ze : (vf)(0.0f)) : qz;
+                gx = off ? gxu : gx;
+                gy = off ? gyu : gy;
+            }
             vf dz = qz - z;
             vf d0 = dz * (gx * lsx + ax) + z * ((gx * ls - xf) * ifx);
             vf d1 = dz * (gy * lsy + ay) + z * ((gy * ls - yf) * ify);
@@ -535,7 +581,9 @@ __kernel void ssao_main(__global const float* restrict zt,
             vf mz = VN_GATHER_IF(zt, S_MIDPOINT(qx, qy, pqx, pqy), lk);
             pqx = qx; pqy = qy;
 #endif
-            lk &= VN_FABS(mz * qs - 2.0f * qz * pqz) <= tl * qs;
+            // two points on the edge's plane carried on are one surface
+            lk &= (off & poff) | (VN_FABS(mz * qs - 2.0f * qz * pqz) <= tl * qs);
+            poff = off;
             // the sectors between the two fronts: the two masks of the sectors below each
             mask |= AS_VU(lk) & (ml ^ pml);
             pml = ml; pok = ok; pqz = qz; pte = te;

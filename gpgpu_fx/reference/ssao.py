@@ -221,8 +221,8 @@ def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_
               nlev: int, seed_xy: tuple[float, float], intensity: float, scale: float,
               bias: float, link_tmax: float = SOLID) -> np.ndarray:
     """AO of one level (see ``clkernels/ssao.cl``): one slice per pixel, both sides marched
-    in ``steps`` steps (a step past the image's edge takes the edge's point), each sample
-    a slab of thickness T behind it, cut to the ray length, consecutive points on one
+    in ``steps`` steps (a step past the image's edge meets the plane of the edge pixel it
+    is clamped to, carried on), each sample a slab of thickness T behind it, cut to the ray length, consecutive points on one
     surface linked, the slabs and links united in equal-weight sector masks; 1 = open."""
     h, w = z.shape
     ys, xs = np.mgrid[0:h, 0:w].astype(np.float32)
@@ -282,26 +282,57 @@ def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_
         pok = fg.copy()
         pbl = np.full((h, w), SECTORS, np.uint64)
         pqz, pte, pgx, pgy = z.astype(np.float32), t_buf.astype(np.float32), px0, py0
+        poff = np.zeros((h, w), bool)
+        # the plane a side carries on past the image's edge: the view normal of the edge
+        # pixel its last step is clamped to (a step that leaves the image stays out)
+        ul = (steps - 1 + r2) / steps
+        tl_ = g * ul * ((1 - prm["spacing"]) + prm["spacing"] * ul)
+        en = np.zeros((h, w, 3))
+        for k in range(nlev + 1):
+            at = lev == k
+            s = 2.0 ** k
+            lh, lw = levels[k].shape
+            ex = np.clip(np.floor((xs + tl_ * radx * sdx) / s + 0.5), 0, lw - 1)
+            ey = np.clip(np.floor((ys + tl_ * rady * sdy) / s + 0.5), 0, lh - 1)
+            en = np.where(at[..., None], n[(ey * s).astype(int), (ex * s).astype(int)], en)
         for j in range(steps):
             u = (j + r2) / steps
             t = g * u * ((1 - prm["spacing"]) + prm["spacing"] * u)
             qz = np.zeros((h, w), np.float32)
             tq = np.zeros((h, w), np.float32)
-            gxq = np.zeros((h, w))
-            gyq = np.zeros((h, w))
+            gxq, gyq = np.zeros((h, w)), np.zeros((h, w))  # the point's grid coordinates
+            gcx, gcy = np.zeros((h, w)), np.zeros((h, w))  # clamped to the image
+            off = np.zeros((h, w), bool)
             for k in range(nlev + 1):
                 at = lev == k
                 if not at.any():
                     continue
                 s = 2.0 ** k
                 lh, lw = levels[k].shape
-                # a step past the image's edge takes the edge's point (clamp to edge)
-                gx = np.clip(np.floor((xs + t * radx * sdx) / s + 0.5), 0, lw - 1)
-                gy = np.clip(np.floor((ys + t * rady * sdy) / s + 0.5), 0, lh - 1)
+                gxu = np.floor((xs + t * radx * sdx) / s + 0.5)
+                gyu = np.floor((ys + t * rady * sdy) / s + 0.5)
+                gx, gy = np.clip(gxu, 0, lw - 1), np.clip(gyu, 0, lh - 1)
                 qx, qy = gx.astype(int), gy.astype(int)
-                qz = np.where(at, levels[k][qy, qx], qz)
+                qk = levels[k][qy, qx].astype(np.float64)
+                # a step past the image's edge: the plane through the edge pixel it is
+                # clamped to, with the side's edge normal, carried on and met by the eye ray
+                # through the step's own pixel (open where it is not)
+                ok_ = (gxu != gx) | (gyu != gy)
+                e = en
+                num = (e[..., 0] * (gx * s + 0.5 - cx) / fx + e[..., 1] * (gy * s + 0.5 - cy) / fy
+                       + e[..., 2])
+                den = (e[..., 0] * (gxu * s + 0.5 - cx) / fx + e[..., 1] * (gyu * s + 0.5 - cy) / fy
+                       + e[..., 2])
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    ze = qk * num / np.where(den != 0, den, 1.0)
+                hit = (qk > 0) & (num * den > 0) & (ze > 0) & (ze < 1e30)
+                qk = np.where(ok_, np.where(hit, ze, 0.0), qk)
+                qz = np.where(at, qk.astype(np.float32), qz)
                 tq = np.where(at, tlev[k][qy, qx], tq)
-                gxq, gyq = np.where(at, gx * s, gxq), np.where(at, gy * s, gyq)
+                gxq = np.where(at, np.where(ok_, gxu, gx) * s, gxq)
+                gyq = np.where(at, np.where(ok_, gyu, gy) * s, gyq)
+                gcx, gcy = np.where(at, gx * s, gcx), np.where(at, gy * s, gcy)
+                off = np.where(at, ok_, off)
             # d = q - p as (qz - z) uq + z (uq - up): exact zero on the pixel itself
             dz = qz.astype(np.float64) - zz
             d = np.stack([dz * (gxq + 0.5 - cx) / fx + zz * (gxq - xs) / fx,
@@ -335,7 +366,7 @@ def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_
                 # link x their larger thickness of the line joining them (the harmonic mean
                 # of their depths), so one surface that also hides what lies between them
                 te32 = te.astype(np.float32)
-                gxl, gyl = (gxq / lstep).astype(np.float32), (gyq / lstep).astype(np.float32)
+                gxl, gyl = (gcx / lstep).astype(np.float32), (gcy / lstep).astype(np.float32)
                 tl = link * np.minimum(np.maximum(te32, pte), np.float32(link_tmax))
                 lk = ok & pok
                 mx = np.floor(np.float32(0.5) * (gxl + pgx) + np.float32(0.5)).astype(int)
@@ -346,10 +377,11 @@ def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_
                     if at.any():
                         mz[at] = levels[k][my[at], mx[at]]
                 qs = qz + pqz
-                lk &= np.abs(mz * qs - np.float32(2) * qz * pqz) <= tl * qs
+                # two points on the edge's plane carried on are one surface
+                lk &= (off & poff) | (np.abs(mz * qs - np.float32(2) * qz * pqz) <= tl * qs)
                 lo_, hi_ = np.minimum(bl, pbl), np.maximum(bl, pbl)  # between the fronts
                 mask |= np.where(lk, ((one << hi_) - one) & ~((one << lo_) - one), np.uint64(0))
-                pok, pbl, pqz, pte, pgx, pgy = ok, bl, qz, te32, gxl, gyl
+                pok, pbl, pqz, pte, pgx, pgy, poff = ok, bl, qz, te32, gxl, gyl, off
         set_bits = np.zeros((h, w))
         for b in range(SECTORS):
             set_bits += ((mask >> np.uint64(b)) & np.uint64(1)).astype(np.float64)
