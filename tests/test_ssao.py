@@ -464,9 +464,9 @@ def test_sphere_on_a_plane_bar():
 
 
 def test_a_wall_cut_by_the_image_edge_still_occludes_the_floor():
-    """A step past the image's edge takes the edge's point (clamp to edge), so cropping the
-    wall scene until only the wall's last rows stay at the top keeps most of the floor's
-    occlusion beside that edge (steps off screen that hid nothing kept far less of it)."""
+    """A step past the image's edge reads the edge pixel and carries the edge's plane on, so
+    cropping the wall scene until only the wall's last rows stay at the top keeps most of the
+    floor's occlusion beside that edge (steps off screen that hid nothing kept far less)."""
     sc = g.wall(W, H)
     full = fx.ssao(sc.position, sc.normal, radius=1.0, blur=0)
     r0 = 40  # the crop's first row: two or three rows of wall above the floor at the left
