@@ -222,8 +222,9 @@ def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_
               bias: float, link_tmax: float = SOLID) -> np.ndarray:
     """AO of one level (see ``clkernels/ssao.cl``): one slice per pixel, both sides marched
     in ``steps`` steps (a step past the image's edge meets the plane of the edge pixel it
-    is clamped to, carried on), each sample a slab of thickness T behind it, cut to the ray length, consecutive points on one
-    surface linked, the slabs and links united in equal-weight sector masks; 1 = open."""
+    is clamped to, carried on), each sample a slab of thickness T behind it, cut to the ray
+    length, consecutive points on one surface linked, the slabs and links united in
+    equal-weight sector masks; 1 = open."""
     h, w = z.shape
     ys, xs = np.mgrid[0:h, 0:w].astype(np.float32)
     fg = (z > 0) & (n != 0).any(-1)
@@ -270,6 +271,14 @@ def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_
     lsize = np.array([lv.shape for lv in levels])[lev]
     px0 = np.minimum(np.floor(xs / lstep + 0.5), lsize[..., 1] - 1).astype(np.float32)
     py0 = np.minimum(np.floor(ys / lstep + 0.5), lsize[..., 0] - 1).astype(np.float32)
+    def grid_point(t, k):
+        """A step's point of level k's grid (gxu, gyu) and that point clamped to the level."""
+        s = 2.0 ** k
+        lh, lw = levels[k].shape
+        gxu = np.floor((xs + t * radx * sdx) / s + 0.5)
+        gyu = np.floor((ys + t * rady * sdy) / s + 0.5)
+        return gxu, gyu, np.clip(gxu, 0, lw - 1), np.clip(gyu, 0, lh - 1)
+
     vis = np.zeros((h, w))
     opn = np.zeros((h, w))
     for g in (1.0, -1.0):
@@ -289,12 +298,9 @@ def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_
         tl_ = g * ul * ((1 - prm["spacing"]) + prm["spacing"] * ul)
         en = np.zeros((h, w, 3))
         for k in range(nlev + 1):
-            at = lev == k
-            s = 2.0 ** k
-            lh, lw = levels[k].shape
-            ex = np.clip(np.floor((xs + tl_ * radx * sdx) / s + 0.5), 0, lw - 1)
-            ey = np.clip(np.floor((ys + tl_ * rady * sdy) / s + 0.5), 0, lh - 1)
-            en = np.where(at[..., None], n[(ey * s).astype(int), (ex * s).astype(int)], en)
+            s = 2 ** k
+            _, _, ex, ey = grid_point(tl_, k)
+            en = np.where((lev == k)[..., None], n[ey.astype(int) * s, ex.astype(int) * s], en)
         for j in range(steps):
             u = (j + r2) / steps
             t = g * u * ((1 - prm["spacing"]) + prm["spacing"] * u)
@@ -308,21 +314,17 @@ def occlusion(z, t_buf, n, cam: dict, radius: float, steps: int, prm: dict, max_
                 if not at.any():
                     continue
                 s = 2.0 ** k
-                lh, lw = levels[k].shape
-                gxu = np.floor((xs + t * radx * sdx) / s + 0.5)
-                gyu = np.floor((ys + t * rady * sdy) / s + 0.5)
-                gx, gy = np.clip(gxu, 0, lw - 1), np.clip(gyu, 0, lh - 1)
+                gxu, gyu, gx, gy = grid_point(t, k)
                 qx, qy = gx.astype(int), gy.astype(int)
                 qk = levels[k][qy, qx].astype(np.float64)
                 # a step past the image's edge: the plane through the edge pixel it is
                 # clamped to, with the side's edge normal, carried on and met by the eye ray
                 # through the step's own pixel (open where it is not)
                 ok_ = (gxu != gx) | (gyu != gy)
-                e = en
-                num = (e[..., 0] * (gx * s + 0.5 - cx) / fx + e[..., 1] * (gy * s + 0.5 - cy) / fy
-                       + e[..., 2])
-                den = (e[..., 0] * (gxu * s + 0.5 - cx) / fx + e[..., 1] * (gyu * s + 0.5 - cy) / fy
-                       + e[..., 2])
+                num = (en[..., 0] * (gx * s + 0.5 - cx) / fx + en[..., 1] * (gy * s + 0.5 - cy) / fy
+                       + en[..., 2])
+                den = (en[..., 0] * (gxu * s + 0.5 - cx) / fx + en[..., 1] * (gyu * s + 0.5 - cy) / fy
+                       + en[..., 2])
                 with np.errstate(divide="ignore", invalid="ignore"):
                     ze = qk * num / np.where(den != 0, den, 1.0)
                 hit = (qk > 0) & (num * den > 0) & (ze > 0) & (ze < 1e30)
